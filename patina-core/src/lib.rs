@@ -1,0 +1,2 @@
+//! Kubelka-Munk optics (work in progress).
+#![no_std]

@@ -1,0 +1,2 @@
+//! Thickness maps (not yet implemented).
+#![no_std]

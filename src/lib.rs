@@ -1,0 +1,2 @@
+//! Patina facade.
+pub use patina_core as core;
