@@ -365,6 +365,43 @@ impl LayerMaps {
         }
     }
 
+    /// Adds `f(x, y)` (finite, `>= 0`) to `layer` at every texel, tile by tile; a tile is
+    /// allocated only if some increment inside it is non-zero. No allocation otherwise.
+    ///
+    /// # Panics
+    /// If `layer` is out of range; in debug builds, if `f` returns a negative or non-finite value.
+    pub fn add_with(&mut self, layer: usize, mut f: impl FnMut(usize, usize) -> f32) {
+        let mut buf = [0.0f32; TILE_AREA];
+        for ty in 0..self.tiles_y {
+            for tx in 0..self.tiles_x {
+                let (x0, y0) = (tx * TILE_SIZE, ty * TILE_SIZE);
+                let x1 = (x0 + TILE_SIZE).min(self.width);
+                let y1 = (y0 + TILE_SIZE).min(self.height);
+                let mut any = false;
+                for y in y0..y1 {
+                    let row = &mut buf[(y - y0) * TILE_SIZE..(y - y0) * TILE_SIZE + (x1 - x0)];
+                    for (x, b) in (x0..x1).zip(row.iter_mut()) {
+                        let v = f(x, y);
+                        debug_assert!(v.is_finite() && v >= 0.0, "bad increment {v}");
+                        *b = v;
+                        any |= v != 0.0;
+                    }
+                }
+                if !any {
+                    continue;
+                }
+                let tile = self.layers[layer][ty * self.tiles_x + tx]
+                    .get_or_insert_with(|| Box::new([0.0f32; TILE_AREA]));
+                for y in y0..y1 {
+                    let r = (y - y0) * TILE_SIZE..(y - y0) * TILE_SIZE + (x1 - x0);
+                    for (t, b) in tile[r.clone()].iter_mut().zip(&buf[r]) {
+                        *t += *b;
+                    }
+                }
+            }
+        }
+    }
+
     /// Visits every texel in tile order, handing `f` the texel position and the stack column
     /// (bottom first) for in-place update; tiles are allocated only when a non-zero value is
     /// written into them, and the column buffer is reused (no allocation per texel).

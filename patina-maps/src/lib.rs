@@ -14,10 +14,13 @@ extern crate alloc;
 #[cfg(feature = "std")]
 extern crate std;
 
+pub mod aging;
 pub mod geom;
+pub mod growth;
 pub mod layers;
 pub mod map;
 pub mod mineral;
+pub mod operators;
 pub mod rng;
 
 pub use geom::GeomMaps;
