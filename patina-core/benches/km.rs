@@ -1,0 +1,72 @@
+//! ns per Kubelka-Munk evaluation: one layer, and a 3-layer stack over a substrate.
+//!
+//! `cargo bench -p patina-core --bench km`
+
+use divan::black_box;
+use glam::Vec3;
+use patina_core::km::{Km, Optics};
+
+fn main() {
+    divan::main();
+}
+
+const THICKNESS: [f32; 3] = [0.8, 3.0, 12.0];
+
+fn rgb_layers() -> [Km<Vec3>; 3] {
+    [
+        Km::new(Vec3::new(4.4, 8.9, 34.0), Vec3::splat(0.5)).unwrap(),
+        Km::new(Vec3::new(0.5, 0.4, 0.6), Vec3::splat(0.3)).unwrap(),
+        Km::new(Vec3::new(0.03, 0.01, 0.015), Vec3::splat(0.41)).unwrap(),
+    ]
+}
+
+fn band_layers() -> [Km<[f32; 16]>; 3] {
+    let ramp = |a: f32, b: f32| core::array::from_fn(|i| a + (b - a) * i as f32 / 15.0);
+    [
+        Km::new(ramp(34.0, 4.4), [0.5; 16]).unwrap(),
+        Km::new(ramp(0.6, 0.4), [0.3; 16]).unwrap(),
+        Km::new(ramp(0.015, 0.03), [0.41; 16]).unwrap(),
+    ]
+}
+
+#[divan::bench]
+fn single_layer_rgb(b: divan::Bencher) {
+    let km = rgb_layers()[0];
+    b.bench(|| black_box(km).optics(black_box(0.8)));
+}
+
+#[divan::bench]
+fn stack3_rgb(b: divan::Bencher) {
+    let layers = rgb_layers();
+    let substrate = Optics::opaque(Vec3::new(0.952, 0.620, 0.511));
+    b.bench(|| {
+        let layers = black_box(&layers);
+        let d = black_box(THICKNESS);
+        Optics::stack(
+            black_box(substrate),
+            [
+                layers[0].optics(d[0]),
+                layers[1].optics(d[1]),
+                layers[2].optics(d[2]),
+            ],
+        )
+    });
+}
+
+#[divan::bench]
+fn stack3_16_bands(b: divan::Bencher) {
+    let layers = band_layers();
+    let substrate = Optics::opaque([0.6_f32; 16]);
+    b.bench(|| {
+        let layers = black_box(&layers);
+        let d = black_box(THICKNESS);
+        Optics::stack(
+            black_box(substrate),
+            [
+                layers[0].optics(d[0]),
+                layers[1].optics(d[1]),
+                layers[2].optics(d[2]),
+            ],
+        )
+    });
+}
