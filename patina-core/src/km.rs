@@ -174,22 +174,28 @@ fn beta(k: f32, s: f32) -> f32 {
 }
 
 /// The kernel for four channels at once: straight-line lane-wise code (selects, no branches)
-/// so that it vectorises.
-#[inline(always)]
+/// so that it vectorises, with a single division on its critical path.
+///
+/// With `w = 1/q = num/den`, `R = S den / D` and `T = e num / D` where
+/// `D = (K + S) den + c num`; `num` and `den` are chosen so that `den <= 1` and nothing
+/// overflows for inputs up to 1e30: `num = 2β, den = m` normally, and `num = 1/d,
+/// den = 1 - x + 2x²/3` (the series of `m / 2x`) when `x` is tiny.
+// Not inlined: inlined into its callers, LLVM vectorised it worse (duplicating the exp).
+#[inline(never)]
 fn layer_rt4(k: F4, s: F4, d: f32) -> (F4, F4) {
+    let recip_d = 1.0 / d; // +inf at d = 0; off the critical path
     let beta = k.sqrt() * (k + s * 2.0).sqrt();
     let x = beta * d;
     let (e, em1) = x.exp_neg(); // e^(-x), e^(-x) - 1
     let m = -em1 * (em1 + 2.0); // 1 - e^(-2x), without cancellation for small x
     let c = F4::splat(1.0) - m * 0.5; // cosh(x) e^(-x)
-                                      // w = 1/q, with q = m / (2β) -> d as x -> 0 (the series below SERIES_BELOW avoids 0/0).
-    let num = x.select_lt(SERIES_BELOW, F4::splat(1.0), beta * 2.0);
-    let series = (F4::splat(1.0) - x + x * x * (2.0 / 3.0)) * d;
-    let w = num / x.select_lt(SERIES_BELOW, series, m); // +inf when d = 0
-    let inv = F4::splat(1.0) / (k + s + c * w); // 0 when w = inf
-    let r = s * inv;
-    // T = e / ((K + S) q + c) = e w inv; at w = inf (d = 0 or subnormal) that is e = 1.
-    let t = w.select_lt(f32::INFINITY, e * w * inv, e);
+    let series = F4::splat(1.0) - x + x * x * (2.0 / 3.0);
+    let num = x.select_lt(SERIES_BELOW, F4::splat(recip_d), beta * 2.0);
+    let den = x.select_lt(SERIES_BELOW, series, m);
+    let inv = F4::splat(1.0) / ((k + s) * den + c * num); // 0 when num = inf (d = 0)
+    let r = s * den * inv;
+    // At num = inf (d = 0 or subnormal) the limit of e num / D is e = 1.
+    let t = num.select_lt(f32::INFINITY, e * num * inv, e);
     (r, t)
 }
 
@@ -229,21 +235,12 @@ impl<S: Spectrum> Km<S> {
         let mut r = self.k;
         let mut t = self.k;
         // Four channels at a time; the padding lanes of the last group compute K = S = 0.
-        for base in (0..S::CHANNELS).step_by(4) {
-            let lane = |v: &S, j: usize| {
-                if base + j < S::CHANNELS {
-                    v.channel(base + j)
-                } else {
-                    0.0
-                }
-            };
-            let k4 = F4(core::array::from_fn(|j| lane(&self.k, j)));
-            let s4 = F4(core::array::from_fn(|j| lane(&self.s, j)));
-            let (r4, t4) = layer_rt4(k4, s4, d);
-            for j in 0..4.min(S::CHANNELS - base) {
-                *r.channel_mut(base + j) = r4.0[j];
-                *t.channel_mut(base + j) = t4.0[j];
-            }
+        let mut base = 0;
+        while base < S::CHANNELS {
+            let (r4, t4) = layer_rt4(F4::load(&self.k, base), F4::load(&self.s, base), d);
+            r4.store(&mut r, base);
+            t4.store(&mut t, base);
+            base += 4;
         }
         Optics { r, r_below: r, t }
     }
@@ -359,23 +356,27 @@ impl<S: Spectrum> Optics<S> {
     #[must_use]
     pub fn over(self, below: Optics<S>) -> Optics<S> {
         let mut out = self;
-        for i in 0..S::CHANNELS {
+        let mut base = 0;
+        while base < S::CHANNELS {
             let (r1, rb1, t1) = (
-                self.r.channel(i),
-                self.r_below.channel(i),
-                self.t.channel(i),
+                F4::load(&self.r, base),
+                F4::load(&self.r_below, base),
+                F4::load(&self.t, base),
             );
             let (r2, rb2, t2) = (
-                below.r.channel(i),
-                below.r_below.channel(i),
-                below.t.channel(i),
+                F4::load(&below.r, base),
+                F4::load(&below.r_below, base),
+                F4::load(&below.t, base),
             );
             // The geometric series of inter-reflections between the two; r1·r2 -> 1 only for
             // loss-free layers at rounding limits, where the clamp keeps the result finite.
-            let inv = 1.0 / (1.0 - rb1 * r2).max(f32::MIN_POSITIVE);
-            *out.r.channel_mut(i) = (r1 + t1 * t1 * r2 * inv).min(1.0);
-            *out.r_below.channel_mut(i) = (rb2 + t2 * t2 * rb1 * inv).min(1.0);
-            *out.t.channel_mut(i) = (t1 * t2 * inv).min(1.0);
+            let inv = F4::splat(1.0) / (F4::splat(1.0) - rb1 * r2).max(f32::MIN_POSITIVE);
+            (r1 + t1 * t1 * r2 * inv).min(1.0).store(&mut out.r, base);
+            (rb2 + t2 * t2 * rb1 * inv)
+                .min(1.0)
+                .store(&mut out.r_below, base);
+            (t1 * t2 * inv).min(1.0).store(&mut out.t, base);
+            base += 4;
         }
         out
     }

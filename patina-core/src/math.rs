@@ -6,6 +6,7 @@
 //! (`[f32; 4]`) with straight-line arithmetic that LLVM maps onto SSE/NEON/wasm-simd lanes.
 //! Accuracy is tested against `f64` below.
 
+use crate::spectrum::Spectrum;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Four channels processed together: element-wise loops over a `[f32; 4]`, which LLVM turns
@@ -57,6 +58,34 @@ impl F4 {
         F4(self.0.map(|a| if a > v { a } else { v }))
     }
 
+    /// Lane-wise minimum with a scalar.
+    #[inline(always)]
+    pub(crate) fn min(self, v: f32) -> F4 {
+        F4(self.0.map(|a| if a < v { a } else { v }))
+    }
+
+    /// Channels `base..base + 4` of `v`, zero-padded past its last channel.
+    #[inline(always)]
+    pub(crate) fn load<S: Spectrum>(v: &S, base: usize) -> F4 {
+        F4(core::array::from_fn(|j| {
+            if base + j < S::CHANNELS {
+                v.channel(base + j)
+            } else {
+                0.0
+            }
+        }))
+    }
+
+    /// Writes the lanes back to channels `base..base + 4` of `v` (those that exist).
+    #[inline(always)]
+    pub(crate) fn store<S: Spectrum>(self, v: &mut S, base: usize) {
+        for j in 0..4 {
+            if base + j < S::CHANNELS {
+                *v.channel_mut(base + j) = self.0[j];
+            }
+        }
+    }
+
     /// `if_true` where `self < limit`, `if_false` elsewhere.
     #[inline(always)]
     pub(crate) fn select_lt(self, limit: f32, if_true: F4, if_false: F4) -> F4 {
@@ -104,12 +133,15 @@ impl F4 {
         let y = (-self).max(-88.0);
         let n = (y * LOG2_E + ROUND) - ROUND; // integer-valued, in [-127, 0]
         let r = (y - n * LN2_HI) - n * LN2_LO;
-        let poly = ((((r * (1.0 / 5040.0) + 1.0 / 720.0) * r + 1.0 / 120.0) * r + 1.0 / 24.0) * r
-            + 1.0 / 6.0)
-            * r
-            + 0.5;
-        let p = r + r * r * poly; // expm1(r), degree 7
-                                  // 2^n from its bit pattern; n = -127 gives the bits of +0.0, flushing the tail to zero.
+        // Estrin's scheme: the same polynomial as Horner's, in half the dependent steps.
+        let r2 = r * r;
+        let r4 = r2 * r2;
+        let q01 = r * (1.0 / 6.0) + 0.5;
+        let q23 = r * (1.0 / 120.0) + 1.0 / 24.0;
+        let q45 = r * (1.0 / 5040.0) + 1.0 / 720.0;
+        let poly = q01 + r2 * q23 + r4 * q45;
+        let p = r + r2 * poly; // expm1(r), degree 7
+                               // 2^n from its bit pattern; n = -127 gives the bits of +0.0, flushing the tail to zero.
         let biased = n + BIAS;
         let scale = F4(core::array::from_fn(|i| {
             f32::from_bits((biased.0[i].to_bits() - TWO_POW_23_BITS) << 23)
