@@ -1,2 +1,22 @@
-//! Patina facade.
-pub use patina_core as core;
+//! # Patina
+//!
+//! Simulates and renders copper tarnish and green patina with Kubelka-Munk layered materials,
+//! after Dorsey & Hanrahan, "Modeling and rendering of metallic patinas" (SIGGRAPH 1996).
+//!
+//! This facade re-exports the workspace's three crates:
+//!
+//! - [`patina_core`]: `no_std` Kubelka-Munk optics and the layered BSDF (`eval`/`sample`/`pdf`).
+//! - [`patina_maps`]: thickness maps, growth generators, operators, aging by environment, map files.
+//! - [`patina_ref_tracer`]: the reference renderer (meshes, BVH, baking, path tracer, `patina` CLI).
+//!
+//! ```
+//! use patina::patina_core::km::{Km, Optics};
+//! let oxide = Km::new(4.4_f32, 0.5).unwrap();
+//! let r = oxide.optics(0.8).over(Optics::opaque(0.6)).r;
+//! assert!(r < 0.1);
+//! ```
+#![warn(missing_docs)]
+
+pub use patina_core;
+pub use patina_maps;
+pub use patina_ref_tracer;
