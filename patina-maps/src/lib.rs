@@ -17,13 +17,18 @@ extern crate std;
 pub mod aging;
 pub mod geom;
 pub mod growth;
+#[cfg(feature = "std")]
+pub mod io;
 pub mod layers;
 pub mod map;
 pub mod mineral;
 pub mod operators;
 pub mod rng;
 
+pub use aging::{Aged, AgingParams, Environment};
 pub use geom::GeomMaps;
+#[cfg(feature = "std")]
+pub use io::{IoError, IoErrorKind};
 pub use layers::{LayerMaps, TILE_SIZE};
 pub use map::{Map, MapError};
 pub use mineral::Mineral;

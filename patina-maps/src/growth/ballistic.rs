@@ -112,7 +112,7 @@ impl BallisticDeposition {
                 (f64::from(wt) * 4_294_967_296.0) as u64
             })
             .collect();
-        let particles = (f64::from(self.factor) * n as f64).round() as u64;
+        let particles = libm::round(f64::from(self.factor) * n as f64) as u64;
         let base = hash4(seed, STREAM, 0, 0);
         let mut stuck = 0;
         for p in 0..particles {

@@ -130,7 +130,10 @@ pub fn interface_width(values: impl Iterator<Item = f32> + Clone) -> f64 {
         return 0.0;
     }
     let mean = s / n as f64;
-    let var = values.map(|v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n as f64;
+    let var = values
+        .map(|v| (f64::from(v) - mean) * (f64::from(v) - mean))
+        .sum::<f64>()
+        / n as f64;
     libm::sqrt(var)
 }
 

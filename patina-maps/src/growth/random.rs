@@ -156,7 +156,7 @@ impl RandomDeposition {
         if n == 0 {
             return Ok(0);
         }
-        let particles = (f64::from(self.factor) * n as f64).round() as u64;
+        let particles = libm::round(f64::from(self.factor) * n as f64) as u64;
         let base = hash4(seed, STREAM, 0, 0);
         let mut counts = vec![0u32; w * h];
         let mut stuck = 0u64;
