@@ -1,0 +1,75 @@
+//! Screen-space baking (the 2003 report's method): one primary ray through each pixel centre;
+//! where it hits, incline from the shading normal and exposure at the hit point. Normals are
+//! flipped to the side the camera sees, so a plane seen from below reads as down-facing.
+//! Pixels that see nothing are uncovered (incline 0, exposure 0, coverage false).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use patina_maps::{GeomMaps, Map};
+use rayon::prelude::*;
+
+use super::{exposure_at, incline, BakeOptions, Progress};
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::geometry::World;
+
+/// Bakes `width x height` (the camera's resolution) maps of what `camera` sees of `world`.
+pub fn bake_screen(
+    world: &World,
+    camera: &Camera,
+    options: &BakeOptions,
+    progress: Progress<'_>,
+) -> Result<GeomMaps> {
+    options.validate()?;
+    let (w, h) = (camera.width() as usize, camera.height() as usize);
+    let mut incl = vec![0.0f32; w * h];
+    let mut expo = vec![0.0f32; w * h];
+    let mut cover = vec![false; w * h];
+    let mut access = vec![0.0f32; if options.accessibility { w * h } else { 0 }];
+    let done = AtomicUsize::new(0);
+    let access_rows: Vec<&mut [f32]> = if options.accessibility {
+        access.chunks_mut(w).collect()
+    } else {
+        (0..h).map(|_| <&mut [f32]>::default()).collect()
+    };
+    incl.par_chunks_mut(w)
+        .zip(expo.par_chunks_mut(w))
+        .zip(cover.par_chunks_mut(w))
+        .zip(access_rows.into_par_iter())
+        .enumerate()
+        .for_each(|(y, (((incl_row, expo_row), cover_row), access_row))| {
+            for x in 0..w {
+                let ray = camera.pixel_ray(x as u32, y as u32);
+                let Some(hit) = world.intersect(&ray, f32::INFINITY) else {
+                    continue;
+                };
+                let ng = hit.facing_geometric_normal();
+                let mut ns = hit.facing_shading_normal();
+                if ns.dot(ng) <= 0.0 {
+                    ns = ng;
+                }
+                let item = (y * w + x) as u64;
+                let s = exposure_at(world, hit.position, ng, ns, options, item);
+                incl_row[x] = incline(ns, options.up);
+                expo_row[x] = s.exposure;
+                cover_row[x] = true;
+                if let Some(a) = access_row.get_mut(x) {
+                    *a = s.accessibility;
+                }
+            }
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, h);
+        });
+    let map_err = |e: patina_maps::MapError| Error::invalid("maps", e.to_string());
+    let accessibility = if options.accessibility {
+        Some(Map::from_vec(w, h, access).map_err(map_err)?)
+    } else {
+        None
+    };
+    GeomMaps::new(
+        Map::from_vec(w, h, incl).map_err(map_err)?,
+        Map::from_vec(w, h, expo).map_err(map_err)?,
+        Map::from_vec(w, h, cover).map_err(map_err)?,
+        accessibility,
+    )
+    .map_err(map_err)
+}

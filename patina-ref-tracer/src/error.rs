@@ -1,0 +1,223 @@
+//! The crate's error type.
+//!
+//! Every failure on user input (scene files, `.ray` files, OBJ meshes, bake options) becomes an
+//! [`Error`] that says *what* was wrong and *where*: the file, the 1-based line (and column when
+//! known), the field or command, and the offending value. Nothing in this crate panics on user
+//! input.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A location in a text file: path, 1-based line and (when known) 1-based column.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// The file.
+    pub path: PathBuf,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// 1-based column, when known.
+    pub column: Option<usize>,
+}
+
+impl Location {
+    /// A location naming only the file.
+    #[must_use]
+    pub fn file(path: &Path) -> Self {
+        Location {
+            path: path.to_path_buf(),
+            line: None,
+            column: None,
+        }
+    }
+
+    /// A location at `line` (1-based) of `path`.
+    #[must_use]
+    pub fn line(path: &Path, line: usize) -> Self {
+        Location {
+            path: path.to_path_buf(),
+            line: Some(line),
+            column: None,
+        }
+    }
+
+    /// The location of byte offset `offset` in `source`, the text of `path`.
+    #[must_use]
+    pub fn at_offset(path: &Path, source: &str, offset: usize) -> Self {
+        let (line, column) = line_col(source, offset);
+        Location {
+            path: path.to_path_buf(),
+            line: Some(line),
+            column: Some(column),
+        }
+    }
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.path.display())?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+            if let Some(col) = self.column {
+                write!(f, ":{col}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// 1-based (line, column) of byte `offset` in `source` (column counted in characters).
+#[must_use]
+pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(source.len());
+    while !source.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &source[..offset];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let column = source[line_start..offset].chars().count() + 1;
+    (line, column)
+}
+
+/// Everything that can go wrong in this crate.
+#[derive(Debug)]
+pub enum Error {
+    /// A file could not be opened or read.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A file's text is malformed, or a value in it is out of range.
+    Parse {
+        /// Where.
+        location: Location,
+        /// The field, key or command concerned (empty when the syntax itself is broken).
+        field: String,
+        /// What is wrong, including the offending value.
+        message: String,
+    },
+    /// A `.ray` command (or other construct) that this importer deliberately does not support.
+    Unsupported {
+        /// Where.
+        location: Location,
+        /// The construct, e.g. `#shape_box`.
+        what: String,
+    },
+    /// A mesh is unusable (malformed OBJ, non-finite vertices, no triangles, missing UVs for a
+    /// texture-space bake, ...).
+    Mesh {
+        /// Where (the OBJ file and, when it can be found, the offending line).
+        location: Location,
+        /// What is wrong.
+        message: String,
+    },
+    /// An argument to a library function is invalid (e.g. a bake with zero rays).
+    InvalidArgument {
+        /// The parameter.
+        name: &'static str,
+        /// Why it is invalid, including the value.
+        message: String,
+    },
+}
+
+impl Error {
+    /// A [`Error::Parse`] at `location`.
+    #[must_use]
+    pub fn parse(location: Location, field: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Parse {
+            location,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    /// An [`Error::InvalidArgument`].
+    #[must_use]
+    pub fn invalid(name: &'static str, message: impl Into<String>) -> Self {
+        Error::InvalidArgument {
+            name,
+            message: message.into(),
+        }
+    }
+
+    /// The location the error refers to, if it refers to a file.
+    #[must_use]
+    pub fn location(&self) -> Option<Location> {
+        match self {
+            Error::Io { path, .. } => Some(Location::file(path)),
+            Error::Parse { location, .. }
+            | Error::Unsupported { location, .. }
+            | Error::Mesh { location, .. } => Some(location.clone()),
+            Error::InvalidArgument { .. } => None,
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::Io { path, source } => write!(f, "{}: cannot read: {source}", path.display()),
+            Error::Parse {
+                location,
+                field,
+                message,
+            } => {
+                if field.is_empty() {
+                    write!(f, "{location}: {message}")
+                } else {
+                    write!(f, "{location}: `{field}`: {message}")
+                }
+            }
+            Error::Unsupported { location, what } => {
+                write!(f, "{location}: unsupported: {what}")
+            }
+            Error::Mesh { location, message } => write!(f, "{location}: bad mesh: {message}"),
+            Error::InvalidArgument { name, message } => {
+                write!(f, "invalid argument `{name}`: {message}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// Shorthand for `Result<T, Error>`.
+pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_col_counts_from_one() {
+        let s = "ab\ncd\n\nef";
+        assert_eq!(line_col(s, 0), (1, 1));
+        assert_eq!(line_col(s, 1), (1, 2));
+        assert_eq!(line_col(s, 3), (2, 1));
+        assert_eq!(line_col(s, 7), (4, 1));
+        // Past the end clamps to the end.
+        assert_eq!(line_col(s, 100), (4, 3));
+    }
+
+    #[test]
+    fn display_names_file_line_and_field() {
+        let e = Error::parse(
+            Location::line(Path::new("a.toml"), 3),
+            "camera.vfov",
+            "must be in (0, 180), got -1",
+        );
+        assert_eq!(
+            e.to_string(),
+            "a.toml:3: `camera.vfov`: must be in (0, 180), got -1"
+        );
+    }
+}
