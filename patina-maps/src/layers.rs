@@ -21,6 +21,16 @@ const TILE_AREA: usize = TILE_SIZE * TILE_SIZE;
 
 type Tile = Option<Box<[f32; TILE_AREA]>>;
 
+/// A zeroed tile, allocated zeroed on the heap (no 4 KiB stack temporary).
+#[inline]
+fn new_tile() -> Box<[f32; TILE_AREA]> {
+    let b: Box<[f32]> = vec![0.0f32; TILE_AREA].into_boxed_slice();
+    match b.try_into() {
+        Ok(t) => t,
+        Err(_) => unreachable!("length is TILE_AREA"),
+    }
+}
+
 /// Sparse, tiled f32 thickness maps (µm), one per layer, all `width` x `height`.
 #[derive(Clone)]
 pub struct LayerMaps {
@@ -154,7 +164,7 @@ impl LayerMaps {
             Some(tile) => tile[i] = d,
             None if d == 0.0 => {}
             None => {
-                let mut tile = Box::new([0.0f32; TILE_AREA]);
+                let mut tile = new_tile();
                 tile[i] = d;
                 *slot = Some(tile);
             }
@@ -327,7 +337,7 @@ impl LayerMaps {
                     *slot = None;
                     continue;
                 }
-                let tile = slot.get_or_insert_with(|| Box::new([0.0f32; TILE_AREA]));
+                let tile = slot.get_or_insert_with(new_tile);
                 tile.fill(0.0);
                 for y in y0..y1 {
                     tile[(y - y0) * TILE_SIZE..(y - y0) * TILE_SIZE + (x1 - x0)]
@@ -365,37 +375,71 @@ impl LayerMaps {
         }
     }
 
-    /// Adds `f(x, y)` (finite, `>= 0`) to `layer` at every texel, tile by tile; a tile is
-    /// allocated only if some increment inside it is non-zero. No allocation otherwise.
+    /// Adds `f(x, y)` (finite, `>= 0`) to `layer` at every texel; a tile is allocated only if
+    /// some increment inside it is non-zero. See [`LayerMaps::add_rows`].
     ///
     /// # Panics
     /// If `layer` is out of range; in debug builds, if `f` returns a negative or non-finite value.
     pub fn add_with(&mut self, layer: usize, mut f: impl FnMut(usize, usize) -> f32) {
-        let mut buf = [0.0f32; TILE_AREA];
+        self.add_rows(layer, |y, row| {
+            for (x, v) in row.iter_mut().enumerate() {
+                *v = f(x, y);
+            }
+        });
+    }
+
+    /// Adds a row of increments to `layer` for every row `y`: `f(y, row)` fills `row` (length
+    /// `width`, zeroed beforehand) with finite, non-negative increments. Rows are produced in
+    /// order, one band of `TILE_SIZE` rows at a time, then scattered into tiles; a tile is
+    /// allocated only if an increment inside it is non-zero. One band buffer is allocated per
+    /// call; nothing per texel.
+    ///
+    /// # Panics
+    /// If `layer` is out of range; in debug builds, if an increment is negative or not finite.
+    pub fn add_rows(&mut self, layer: usize, mut f: impl FnMut(usize, &mut [f32])) {
+        let w = self.width;
+        if w == 0 {
+            return;
+        }
+        let mut band = vec![0.0f32; TILE_SIZE * w];
         for ty in 0..self.tiles_y {
+            let y0 = ty * TILE_SIZE;
+            let y1 = (y0 + TILE_SIZE).min(self.height);
+            for y in y0..y1 {
+                let row = &mut band[(y - y0) * w..(y - y0 + 1) * w];
+                row.fill(0.0);
+                f(y, row);
+                debug_assert!(
+                    row.iter().all(|v| v.is_finite() && *v >= 0.0),
+                    "bad increment in row {y}"
+                );
+            }
             for tx in 0..self.tiles_x {
-                let (x0, y0) = (tx * TILE_SIZE, ty * TILE_SIZE);
-                let x1 = (x0 + TILE_SIZE).min(self.width);
-                let y1 = (y0 + TILE_SIZE).min(self.height);
-                let mut any = false;
-                for y in y0..y1 {
-                    let row = &mut buf[(y - y0) * TILE_SIZE..(y - y0) * TILE_SIZE + (x1 - x0)];
-                    for (x, b) in (x0..x1).zip(row.iter_mut()) {
-                        let v = f(x, y);
-                        debug_assert!(v.is_finite() && v >= 0.0, "bad increment {v}");
-                        *b = v;
-                        any |= v != 0.0;
-                    }
-                }
+                let x0 = tx * TILE_SIZE;
+                let x1 = (x0 + TILE_SIZE).min(w);
+                let rows = y1 - y0;
+                let any = (0..rows).any(|r| band[r * w + x0..r * w + x1].iter().any(|&v| v != 0.0));
                 if !any {
                     continue;
                 }
-                let tile = self.layers[layer][ty * self.tiles_x + tx]
-                    .get_or_insert_with(|| Box::new([0.0f32; TILE_AREA]));
-                for y in y0..y1 {
-                    let r = (y - y0) * TILE_SIZE..(y - y0) * TILE_SIZE + (x1 - x0);
-                    for (t, b) in tile[r.clone()].iter_mut().zip(&buf[r]) {
-                        *t += *b;
+                let slot = &mut self.layers[layer][ty * self.tiles_x + tx];
+                match slot {
+                    Some(tile) => {
+                        for r in 0..rows {
+                            let src = &band[r * w + x0..r * w + x1];
+                            let dst = &mut tile[r * TILE_SIZE..r * TILE_SIZE + (x1 - x0)];
+                            for (d, s) in dst.iter_mut().zip(src) {
+                                *d += *s;
+                            }
+                        }
+                    }
+                    None => {
+                        let mut tile = new_tile();
+                        for r in 0..rows {
+                            tile[r * TILE_SIZE..r * TILE_SIZE + (x1 - x0)]
+                                .copy_from_slice(&band[r * w + x0..r * w + x1]);
+                        }
+                        *slot = Some(tile);
                     }
                 }
             }
@@ -431,7 +475,7 @@ impl LayerMaps {
                                 Some(tile) => tile[i] = c,
                                 None if c == 0.0 => {}
                                 None => {
-                                    let mut tile = Box::new([0.0f32; TILE_AREA]);
+                                    let mut tile = new_tile();
                                     tile[i] = c;
                                     *slot = Some(tile);
                                 }

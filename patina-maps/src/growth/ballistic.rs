@@ -33,34 +33,24 @@ pub struct BallisticDeposition {
     pub scaling: Scaling,
 }
 
-/// One BD step at dense index `i` of a `w` x `h` height field: the new height of column `i`.
+/// One BD step at dense index `i` of a `w`-wide height field: the new height of column `i`.
+/// Inactive texels hold `-inf`, so they are never a surface to stick to.
 #[inline]
 #[must_use]
-pub(crate) fn ballistic_height(
-    heights: &[f32],
-    active: &[bool],
-    w: usize,
-    i: usize,
-    amount: f32,
-) -> f32 {
-    let (x, y) = (i % w, i / w);
+pub(crate) fn ballistic_height(heights: &[f32], w: usize, i: usize, amount: f32) -> f32 {
+    let x = i % w;
     let mut top = heights[i] + amount;
-    let mut consider = |j: usize| {
-        if active[j] && heights[j] > top {
-            top = heights[j];
-        }
-    };
     if x > 0 {
-        consider(i - 1);
+        top = top.max(heights[i - 1]);
     }
     if x + 1 < w {
-        consider(i + 1);
+        top = top.max(heights[i + 1]);
     }
-    if y > 0 {
-        consider(i - w);
+    if i >= w {
+        top = top.max(heights[i - w]);
     }
     if i + w < heights.len() {
-        consider(i + w);
+        top = top.max(heights[i + w]);
     }
     top
 }
@@ -90,27 +80,33 @@ impl BallisticDeposition {
         check_layer(layers, layer)?;
         check_geom(layers, geom)?;
         let (w, h) = (layers.width(), layers.height());
-        let active = geom.coverage.as_slice();
-        let sites: Vec<u32> = (0..w * h)
-            .filter(|&i| active[i])
-            .map(|i| i as u32)
-            .collect();
-        let n = sites.len();
+        let cov = geom.coverage.as_slice();
+        let n = cov.iter().filter(|&&c| c).count();
         if n == 0 {
             return Ok(0);
         }
+        // When every texel is covered a site index is its texel index (no site list).
+        let dense = n == w * h;
+        let sites: Vec<u32> = if dense {
+            Vec::new()
+        } else {
+            (0..w * h).filter(|&i| cov[i]).map(|i| i as u32).collect()
+        };
+        let weighted = self.scaling != Scaling::NONE;
+        let thresholds: Vec<u32> = if weighted {
+            let (inc, exp) = (geom.incline.as_slice(), geom.exposure.as_slice());
+            (0..w * h)
+                .map(|i| (f64::from(self.scaling.weight(inc[i], exp[i])) * 16_777_216.0) as u32)
+                .collect()
+        } else {
+            Vec::new()
+        };
         let before = layers.totals();
-        let mut heights = before.clone();
-        let hs = heights.as_mut_slice();
-        let thresholds: Vec<u64> = sites
+        let mut heights: Vec<f32> = before
+            .as_slice()
             .iter()
-            .map(|&s| {
-                let wt = self.scaling.weight(
-                    geom.incline.as_slice()[s as usize],
-                    geom.exposure.as_slice()[s as usize],
-                );
-                (f64::from(wt) * 4_294_967_296.0) as u64
-            })
+            .zip(cov)
+            .map(|(&t, &c)| if c { t } else { f32::NEG_INFINITY })
             .collect();
         let particles = libm::round(f64::from(self.factor) * n as f64) as u64;
         let base = hash4(seed, STREAM, 0, 0);
@@ -118,15 +114,25 @@ impl BallisticDeposition {
         for p in 0..particles {
             let bits = mix64(base ^ p.wrapping_add(1).wrapping_mul(GAMMA));
             let s = below(bits, n);
-            if (bits & 0xFFFF_FFFF) >= thresholds[s] {
+            let i = if dense { s } else { sites[s] as usize };
+            if weighted && ((bits & 0xFF_FFFF) as u32) >= thresholds[i] {
                 continue;
             }
-            let i = sites[s] as usize;
-            hs[i] = ballistic_height(hs, active, w, i, self.amount);
+            heights[i] = ballistic_height(&heights, w, i, self.amount);
             stuck += 1;
         }
         let b = before.as_slice();
-        layers.add_with(layer, |x, y| (hs[y * w + x] - b[y * w + x]).max(0.0));
+        layers.add_rows(layer, |y, row| {
+            for (x, v) in row.iter_mut().enumerate() {
+                let i = y * w + x;
+                // Uncovered texels hold -inf and get nothing.
+                *v = if cov[i] {
+                    (heights[i] - b[i]).max(0.0)
+                } else {
+                    0.0
+                };
+            }
+        });
         Ok(stuck)
     }
 }
@@ -142,16 +148,15 @@ mod tests {
         // 3x1 strip, heights 0, 0, 5: a particle on the middle column sticks to the side of
         // the right one at height 5, leaving a void; on the left column it lands on top (0+1).
         let hs = [0.0f32, 0.0, 5.0];
-        let act = [true; 3];
-        assert_eq!(ballistic_height(&hs, &act, 3, 1, 1.0), 5.0);
-        assert_eq!(ballistic_height(&hs, &act, 3, 0, 1.0), 1.0);
-        // An inactive neighbour is not a surface to stick to.
-        let act = [true, true, false];
-        assert_eq!(ballistic_height(&hs, &act, 3, 1, 1.0), 1.0);
-        // 2-D: the neighbour below (y + 1) counts too.
+        assert_eq!(ballistic_height(&hs, 3, 1, 1.0), 5.0);
+        assert_eq!(ballistic_height(&hs, 3, 0, 1.0), 1.0);
+        // An inactive (uncovered, -inf) neighbour is not a surface to stick to.
+        let hs = [0.0f32, 0.0, f32::NEG_INFINITY];
+        assert_eq!(ballistic_height(&hs, 3, 1, 1.0), 1.0);
+        // 2-D (2x2): the neighbour below (y + 1) counts, the diagonal does not.
         let hs = [0.0f32, 0.0, 0.0, 7.0];
-        assert_eq!(ballistic_height(&hs, &[true; 4], 2, 1, 1.0), 7.0);
-        assert_eq!(ballistic_height(&hs, &[true; 4], 2, 0, 1.0), 1.0);
+        assert_eq!(ballistic_height(&hs, 2, 1, 1.0), 7.0);
+        assert_eq!(ballistic_height(&hs, 2, 0, 1.0), 1.0);
     }
 
     #[test]

@@ -64,10 +64,10 @@ fn particle_bits(base: u64, i: u64) -> u64 {
     mix64(base ^ i.wrapping_add(1).wrapping_mul(GAMMA))
 }
 
-/// Sticking threshold for weight `w` in [0, 1], compared with the low 32 bits of a hash.
+/// Sticking threshold for weight `w` in [0, 1], compared with the low 24 bits of a hash.
 #[inline]
-fn threshold(w: f32) -> u64 {
-    (f64::from(w.clamp(0.0, 1.0)) * 4_294_967_296.0) as u64
+fn threshold(w: f32) -> u32 {
+    (f64::from(w.clamp(0.0, 1.0)) * 16_777_216.0) as u32
 }
 
 impl RandomDeposition {
@@ -132,76 +132,127 @@ impl RandomDeposition {
             Active::Covered => None,
             Active::WhereLayerPresent => Some(layers.layer_map(layer)),
         };
-        // Active texels (dense indices) and their sticking thresholds.
         let cov = geom.coverage.as_slice();
-        let mut sites: Vec<u32> = Vec::new();
-        let mut thresholds: Vec<u64> = Vec::new();
-        let mut active_mask = vec![false; w * h];
-        for idx in 0..w * h {
-            let on = cov[idx] && present.as_ref().is_none_or(|p| p.as_slice()[idx] > 0.0);
-            if !on {
-                continue;
-            }
-            active_mask[idx] = true;
-            let mut wt = self
-                .scaling
-                .weight(geom.incline.as_slice()[idx], geom.exposure.as_slice()[idx]);
-            if let Some(wm) = weights {
-                wt *= wm.as_slice()[idx];
-            }
-            sites.push(idx as u32);
-            thresholds.push(threshold(wt));
-        }
-        let n = sites.len();
-        if n == 0 {
+        let is_active =
+            |idx: usize| cov[idx] && present.as_ref().is_none_or(|p| p.as_slice()[idx] > 0.0);
+        // Active texels: when every texel is active (the common case of a fully covered
+        // map) a particle's site index is its texel index and no site list is built.
+        let n_active = (0..w * h).filter(|&i| is_active(i)).count();
+        if n_active == 0 {
             return Ok(0);
         }
+        let dense = n_active == w * h;
+        let sites: Vec<u32> = if dense {
+            Vec::new()
+        } else {
+            (0..w * h)
+                .filter(|&i| is_active(i))
+                .map(|i| i as u32)
+                .collect()
+        };
+        // Sticking thresholds on 24 bits, per texel; weight 1 gives 2^24, which every 24-bit
+        // draw is below, so unscaled runs never reject.
+        let weighted = self.scaling != Scaling::NONE || weights.is_some();
+        let thresholds: Vec<u32> = if weighted {
+            let (inc, exp) = (geom.incline.as_slice(), geom.exposure.as_slice());
+            (0..w * h)
+                .map(|i| {
+                    let mut wt = self.scaling.weight(inc[i], exp[i]);
+                    if let Some(wm) = weights {
+                        wt *= wm.as_slice()[i];
+                    }
+                    threshold(wt)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let n = n_active;
         let particles = libm::round(f64::from(self.factor) * n as f64) as u64;
         let base = hash4(seed, STREAM, 0, 0);
-        let mut counts = vec![0u32; w * h];
+        let site_of = |bits: u64| {
+            let s = below(bits, n);
+            if dense {
+                s
+            } else {
+                sites[s] as usize
+            }
+        };
+        let sticks = |bits: u64, t: usize| !weighted || ((bits & 0xFF_FFFF) as u32) < thresholds[t];
         let mut stuck = 0u64;
+        let amount = self.amount;
         if self.relaxation_radius == 0 {
+            let mut counts = vec![0u32; w * h];
             for i in 0..particles {
                 let bits = particle_bits(base, i);
-                let s = below(bits, n);
-                if (bits & 0xFFFF_FFFF) < thresholds[s] {
-                    counts[sites[s] as usize] += 1;
+                let t = site_of(bits);
+                if sticks(bits, t) {
+                    counts[t] += 1;
                     stuck += 1;
                 }
             }
+            layers.add_rows(layer, |y, row| {
+                for (v, &c) in row.iter_mut().zip(&counts[y * w..(y + 1) * w]) {
+                    *v = c as f32 * amount;
+                }
+            });
         } else {
+            // Height and particle count side by side, so that one cache line serves both;
+            // inactive texels have infinite height and are never the lowest.
+            let totals = layers.totals();
+            let mut cells: Vec<(f32, u32)> = totals
+                .as_slice()
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| (if is_active(i) { t } else { f32::INFINITY }, 0))
+                .collect();
+            let r = self.relaxation_radius as usize;
             let offsets = disc_offsets(self.relaxation_radius);
-            let mut heights = layers.totals();
-            let hs = heights.as_mut_slice();
-            let (wi, hi) = (w as isize, h as isize);
+            let linear: Vec<isize> = offsets
+                .iter()
+                .map(|&(dx, dy)| dy * w as isize + dx)
+                .collect();
             for i in 0..particles {
                 let bits = particle_bits(base, i);
-                let s = below(bits, n);
-                if (bits & 0xFFFF_FFFF) >= thresholds[s] {
+                let land = site_of(bits);
+                if !sticks(bits, land) {
                     continue;
                 }
-                let land = sites[s] as usize;
-                let (lx, ly) = ((land % w) as isize, (land / w) as isize);
+                let (lx, ly) = (land % w, land / w);
                 let mut best = land;
-                let mut best_h = hs[land];
-                for &(dx, dy) in &offsets {
-                    let (x, y) = (lx + dx, ly + dy);
-                    if x < 0 || y < 0 || x >= wi || y >= hi {
-                        continue;
+                let mut best_h = cells[land].0;
+                if lx >= r && ly >= r && lx + r < w && ly + r < h {
+                    // Interior: every offset is inside the map.
+                    for &d in &linear {
+                        let j = (land as isize + d) as usize;
+                        if cells[j].0 < best_h {
+                            best = j;
+                            best_h = cells[j].0;
+                        }
                     }
-                    let j = (y * wi + x) as usize;
-                    if active_mask[j] && hs[j] < best_h {
-                        best = j;
-                        best_h = hs[j];
+                } else {
+                    for &(dx, dy) in &offsets {
+                        let (x, y) = (lx as isize + dx, ly as isize + dy);
+                        if x < 0 || y < 0 || x >= w as isize || y >= h as isize {
+                            continue;
+                        }
+                        let j = y as usize * w + x as usize;
+                        if cells[j].0 < best_h {
+                            best = j;
+                            best_h = cells[j].0;
+                        }
                     }
                 }
-                hs[best] += self.amount;
-                counts[best] += 1;
+                cells[best].0 += amount;
+                cells[best].1 += 1;
                 stuck += 1;
             }
+            layers.add_rows(layer, |y, row| {
+                for (v, c) in row.iter_mut().zip(&cells[y * w..(y + 1) * w]) {
+                    *v = c.1 as f32 * amount;
+                }
+            });
         }
-        let amount = self.amount;
-        layers.add_with(layer, |x, y| counts[y * w + x] as f32 * amount);
         Ok(stuck)
     }
 }

@@ -111,14 +111,18 @@ impl SteadyThickening {
                 }
             }
         }
-        // Per-column interpolation: segment (0 = left half, 1 = right half) and weight.
-        let mid = cols[1];
-        let x_weights: Vec<(usize, f32)> = (0..w)
+        // Per-column interpolation weights within the left and right halves.
+        let (mid, last) = (cols[1], cols[2]);
+        let tx: Vec<f32> = (0..w)
             .map(|x| {
                 if x <= mid {
-                    (0, if mid == 0 { 0.0 } else { x as f32 / mid as f32 })
+                    if mid == 0 {
+                        0.0
+                    } else {
+                        x as f32 / mid as f32
+                    }
                 } else {
-                    (1, (x - mid) as f32 / (cols[2] - mid) as f32)
+                    (x - mid) as f32 / (last - mid) as f32
                 }
             })
             .collect();
@@ -129,30 +133,41 @@ impl SteadyThickening {
         );
         let scaling = self.scaling;
         let scaled = scaling != Scaling::NONE;
-        layers.add_with(layer, |x, y| {
-            let idx = y * w + x;
-            if !cov[idx] {
-                return 0.0;
-            }
+        layers.add_rows(layer, |y, row| {
             let j0 = y / CONTROL_ROW_SPACING;
             let (j1, ty) = if j0 + 1 < rows {
-                (
-                    j0 + 1,
-                    (y - j0 * CONTROL_ROW_SPACING) as f32 / CONTROL_ROW_SPACING as f32,
-                )
+                let t = (y - j0 * CONTROL_ROW_SPACING) as f32 / CONTROL_ROW_SPACING as f32;
+                (j0 + 1, t)
             } else {
                 (j0, 0.0)
             };
-            let (seg, tx) = x_weights[x];
-            let r0 = &sums[j0];
-            let r1 = &sums[j1];
-            let a = r0[seg] + (r0[seg + 1] - r0[seg]) * tx;
-            let b = r1[seg] + (r1[seg + 1] - r1[seg]) * tx;
-            let v = (a + (b - a) * ty).max(0.0);
+            // This row's values at the three control columns.
+            let c: [f32; 3] =
+                core::array::from_fn(|i| sums[j0][i] + (sums[j1][i] - sums[j0][i]) * ty);
+            let (left, right) = row.split_at_mut(mid + 1);
+            for (v, &t) in left.iter_mut().zip(&tx[..=mid]) {
+                *v = (c[0] + (c[1] - c[0]) * t).max(0.0);
+            }
+            for (v, &t) in right.iter_mut().zip(&tx[mid + 1..]) {
+                *v = (c[1] + (c[2] - c[1]) * t).max(0.0);
+            }
+            let base = y * w;
+            let cov_row = &cov[base..base + w];
             if scaled {
-                v * scaling.weight(inc[idx], exp[idx])
+                let (inc_row, exp_row) = (&inc[base..base + w], &exp[base..base + w]);
+                for (x, v) in row.iter_mut().enumerate() {
+                    *v = if cov_row[x] {
+                        *v * scaling.weight(inc_row[x], exp_row[x])
+                    } else {
+                        0.0
+                    };
+                }
             } else {
-                v
+                for (v, &c) in row.iter_mut().zip(cov_row) {
+                    if !c {
+                        *v = 0.0;
+                    }
+                }
             }
         });
         Ok(())
