@@ -32,7 +32,8 @@
 //! grow with age) and the particle size is `max / count`, which keeps each texel's expected
 //! thickness equal to the closed form. Because each particle's landing texel and sticking
 //! number depend only on (seed, particle index), growing the same seed to a later age keeps
-//! the texture in place.
+//! the texture largely in place (relaxation moves some particles differently as the surface
+//! changes; the tests ask for a correlation above 0.6 between 30 and 40 years).
 //!
 //! # Calibration (every constant's source is on the constant)
 //!
@@ -536,5 +537,69 @@ mod tests {
         };
         assert_eq!(bits(9), bits(9));
         assert_ne!(bits(9), bits(10));
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn bit_identical_whatever_the_thread_count() {
+        // Aging has no shared or global state: 1, 2 or 4 threads aging concurrently all get
+        // exactly the single-threaded result.
+        let inc = Map::from_fn(80, 60, |x, y| ((x + 2 * y) % 9) as f32 / 4.0 - 1.0);
+        let exp = Map::from_fn(80, 60, |x, _| x as f32 / 79.0);
+        let g = GeomMaps::new(inc, exp, Map::new(80, 60, true), None).unwrap();
+        let bits = |a: &Aged| {
+            (0..3)
+                .map(|l| a.layers.layer_map(l).map(f32::to_bits))
+                .collect::<Vec<_>>()
+        };
+        let reference = bits(&Environment::Marine.age(33.0, &g, 21).unwrap());
+        for threads in [1usize, 2, 4] {
+            let results: Vec<_> = std::thread::scope(|s| {
+                let handles: Vec<_> = (0..threads)
+                    .map(|_| s.spawn(|| bits(&Environment::Marine.age(33.0, &g, 21).unwrap())))
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            for r in results {
+                assert!(r == reference, "differs with {threads} threads");
+            }
+        }
+    }
+
+    #[test]
+    fn later_age_keeps_the_texture_in_place() {
+        // Same seed, later age: the particles land where they did, so the green's texture
+        // (its deviation from the mean) is strongly correlated between 30 and 40 years, while
+        // two different seeds at the same age are not.
+        let inc = Map::from_fn(96, 96, |x, _| if x < 48 { 1.0 } else { 0.2 });
+        let g = GeomMaps::new(inc, Map::new(96, 96, 1.0), Map::new(96, 96, true), None).unwrap();
+        let green = |years, seed| {
+            let a = Environment::Urban.age(years, &g, seed).unwrap();
+            a.layers.layer_map(GREEN_LAYER).into_vec()
+        };
+        // Correlation of the residuals within the left (favourable) half.
+        let corr = |a: &[f32], b: &[f32]| {
+            let pick = |v: &[f32]| -> Vec<f64> {
+                (0..96 * 96)
+                    .filter(|i| i % 96 < 48)
+                    .map(|i| f64::from(v[i]))
+                    .collect()
+            };
+            let (a, b) = (pick(a), pick(b));
+            let n = a.len() as f64;
+            let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+            let cov: f64 = a.iter().zip(&b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+            let va: f64 = a.iter().map(|x| (x - ma) * (x - ma)).sum();
+            let vb: f64 = b.iter().map(|y| (y - mb) * (y - mb)).sum();
+            cov / libm::sqrt(va * vb)
+        };
+        let (g30, g40, other) = (green(30.0, 8), green(40.0, 8), green(30.0, 9));
+        let same = corr(&g30, &g40);
+        let different = corr(&g30, &other);
+        assert!(same > 0.6, "same seed, 30 vs 40 years: correlation {same}");
+        assert!(
+            different.abs() < 0.1,
+            "different seeds: correlation {different}"
+        );
     }
 }
