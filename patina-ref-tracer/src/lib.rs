@@ -14,6 +14,8 @@ pub mod camera;
 pub mod error;
 pub mod geometry;
 pub mod rng;
+pub mod scene;
 
 pub use camera::Camera;
 pub use error::{Error, Location, Result};
+pub use scene::Scene;

@@ -1,0 +1,944 @@
+//! The TOML scene format (annotated example: `examples/scenes/statue.toml`).
+//!
+//! ```toml
+//! [camera]                    # look_from, look_at, up (default [0,1,0]), vfov (degrees, vertical)
+//! look_from = [0, 1, 4]
+//! look_at = [0, 0.9, 0]
+//! vfov = 30
+//! resolution = [400, 600]     # width, height
+//!
+//! [[lights]]                  # type = "point" {position, intensity} | "directional"
+//! type = "sky"                #   {direction (travel), irradiance} | "sky" {radiance}
+//! radiance = [0.6, 0.7, 0.9]
+//!
+//! [materials.bronze]          # type = "layered" | "diffuse" {albedo} | "conductor"
+//! type = "layered"            #   {preset | eta + k, roughness}
+//! substrate = "copper"        # a preset name, or a diffuse albedo [r, g, b]
+//! coupling = "physical"       # "physical" | "dorsey_hanrahan" | "pharr" | "ratio_squared"
+//! layers = [{ preset = "cuprite", thickness = "aging" }]   # thickness = µm | "aging",
+//!                                                          # or thickness_map = "x.exr"
+//! [[objects]]                 # exactly one of mesh = "x.obj" | sphere = {center, radius}
+//! mesh = "statue.obj"         #   | plane = {point, normal}; meshes may have
+//! material = "bronze"         #   scale, rotate_y (degrees), translate
+//!
+//! [aging]                     # environment = "urban" | "marine" | "rural"; years ascending;
+//! environment = "urban"       # seed, map_size, space = "texture" | "screen", exposure_rays,
+//! years = [5, 20, 100]        # max_distance, accessibility, gutter (all optional)
+//!
+//! [render]                    # spp, max_depth, seed (all optional)
+//! spp = 64
+//! ```
+//!
+//! Every table rejects unknown keys. Values are checked while parsing (finite numbers,
+//! non-negative colours, non-zero directions, positive sizes), so `toml` reports them with
+//! their position; errors found afterwards (unknown material names, missing files, conflicting
+//! keys) carry the position of the value or table concerned. Either way the error names the file,
+//! line and column, and the field as `table.key` (with `[index]` for arrays of tables).
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use serde::de::{self, Deserializer, Visitor};
+use serde::Deserialize;
+use toml::Spanned;
+
+use super::{
+    Aging, BakeSpace, CameraSettings, ConductorIor, ConductorMaterial, Coupling, Environment,
+    Layer, LayeredMaterial, Light, Material, NamedMaterial, Object, RenderSettings, Scene, Shape,
+    Substrate, Thickness,
+};
+use crate::error::{Error, Location, Result};
+use crate::geometry::{Mesh, Plane, Sphere, Transform};
+
+// ---------------------------------------------------------------------------------------------
+// Validated value types: checking inside `Deserialize` lets `toml` attach the value's position.
+
+/// Three finite numbers.
+#[derive(Clone, Copy, Debug)]
+struct Finite3(Vec3);
+
+/// Three finite numbers `>= 0` (colours, radiometric quantities).
+#[derive(Clone, Copy, Debug)]
+struct Color(Vec3);
+
+/// Three finite numbers in `[0, 1]` (albedos).
+#[derive(Clone, Copy, Debug)]
+struct Albedo(Vec3);
+
+/// A finite non-zero vector, normalised.
+#[derive(Clone, Copy, Debug)]
+struct Direction(Vec3);
+
+/// A finite number `> 0`.
+#[derive(Clone, Copy, Debug)]
+struct Positive(f32);
+
+/// A number `> 0`, possibly `inf`.
+#[derive(Clone, Copy, Debug)]
+struct PositiveOrInf(f32);
+
+/// A finite number `>= 0`.
+#[derive(Clone, Copy, Debug)]
+struct NonNegative(f32);
+
+/// A finite number.
+#[derive(Clone, Copy, Debug)]
+struct Finite(f32);
+
+/// An integer `>= 1`.
+#[derive(Clone, Copy, Debug)]
+struct PositiveU32(u32);
+
+fn three<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<[f32; 3], D::Error> {
+    let v = <Vec<f32>>::deserialize(d)?;
+    let n = v.len();
+    <[f32; 3]>::try_from(v)
+        .map_err(|_| de::Error::custom(format!("expected 3 numbers [x, y, z], got {n}")))
+}
+
+impl<'de> Deserialize<'de> for Finite3 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let a = three(d)?;
+        if a.iter().all(|x| x.is_finite()) {
+            Ok(Finite3(Vec3::from(a)))
+        } else {
+            Err(de::Error::custom(format!(
+                "expected finite numbers, got {a:?}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Color {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let a = three(d)?;
+        if a.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            Ok(Color(Vec3::from(a)))
+        } else {
+            Err(de::Error::custom(format!(
+                "expected finite non-negative numbers, got {a:?}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Albedo {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let a = three(d)?;
+        if a.iter().all(|x| (0.0..=1.0).contains(x)) {
+            Ok(Albedo(Vec3::from(a)))
+        } else {
+            Err(de::Error::custom(format!(
+                "an albedo must lie in [0, 1], got {a:?}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Direction {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let a = three(d)?;
+        let v = Vec3::from(a);
+        match v.is_finite().then(|| v.try_normalize()).flatten() {
+            Some(n) => Ok(Direction(n)),
+            None => Err(de::Error::custom(format!(
+                "expected a finite non-zero direction, got {a:?}"
+            ))),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Positive {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let x = f32::deserialize(d)?;
+        if x.is_finite() && x > 0.0 {
+            Ok(Positive(x))
+        } else {
+            Err(de::Error::custom(format!(
+                "expected a finite number > 0, got {x}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PositiveOrInf {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let x = f32::deserialize(d)?;
+        if x > 0.0 {
+            Ok(PositiveOrInf(x))
+        } else {
+            Err(de::Error::custom(format!(
+                "expected a number > 0 (or inf), got {x}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for NonNegative {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let x = f32::deserialize(d)?;
+        if x.is_finite() && x >= 0.0 {
+            Ok(NonNegative(x))
+        } else {
+            Err(de::Error::custom(format!(
+                "expected a finite number >= 0, got {x}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Finite {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let x = f32::deserialize(d)?;
+        if x.is_finite() {
+            Ok(Finite(x))
+        } else {
+            Err(de::Error::custom(format!(
+                "expected a finite number, got {x}"
+            )))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PositiveU32 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let x = i64::deserialize(d)?;
+        match u32::try_from(x) {
+            Ok(v) if v >= 1 => Ok(PositiveU32(v)),
+            _ => Err(de::Error::custom(format!(
+                "expected an integer from 1 to {}, got {x}",
+                u32::MAX
+            ))),
+        }
+    }
+}
+
+/// `substrate = "copper"` (preset) or `substrate = [r, g, b]` (diffuse albedo).
+#[derive(Clone, Debug)]
+struct SubstrateValue(Substrate);
+
+impl<'de> Deserialize<'de> for SubstrateValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = SubstrateValue;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a preset name (e.g. \"copper\") or a diffuse albedo [r, g, b]")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> std::result::Result<Self::Value, E> {
+                if s.is_empty() {
+                    return Err(E::custom("the substrate preset name is empty"));
+                }
+                Ok(SubstrateValue(Substrate::Preset(s.to_owned())))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(
+                self,
+                seq: A,
+            ) -> std::result::Result<Self::Value, A::Error> {
+                let a = Albedo::deserialize(de::value::SeqAccessDeserializer::new(seq))?;
+                Ok(SubstrateValue(Substrate::Diffuse(a.0)))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `thickness = 0.5` (µm) or `thickness = "aging"`.
+#[derive(Clone, Debug)]
+struct ThicknessValue(Thickness);
+
+impl<'de> Deserialize<'de> for ThicknessValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = ThicknessValue;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a thickness in µm (>= 0) or \"aging\"")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> std::result::Result<Self::Value, E> {
+                if s == "aging" {
+                    Ok(ThicknessValue(Thickness::Aging))
+                } else {
+                    Err(E::custom(format!(
+                        "expected a thickness in µm or \"aging\", got \"{s}\""
+                    )))
+                }
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> std::result::Result<Self::Value, E> {
+                if x.is_finite() && x >= 0.0 && x <= f64::from(f32::MAX) {
+                    Ok(ThicknessValue(Thickness::Constant(x as f32)))
+                } else {
+                    Err(E::custom(format!(
+                        "a thickness must be a finite number of µm >= 0, got {x}"
+                    )))
+                }
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> std::result::Result<Self::Value, E> {
+                self.visit_f64(x as f64)
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> std::result::Result<Self::Value, E> {
+                self.visit_f64(x as f64)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The file's tables.
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    camera: Spanned<CameraFile>,
+    #[serde(default)]
+    lights: Vec<LightFile>,
+    #[serde(default)]
+    materials: BTreeMap<String, Spanned<MaterialFile>>,
+    #[serde(default)]
+    objects: Vec<Spanned<ObjectFile>>,
+    aging: Option<AgingFile>,
+    render: Option<RenderFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    look_from: Finite3,
+    look_at: Finite3,
+    up: Option<Direction>,
+    vfov: Positive,
+    resolution: [PositiveU32; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum LightFile {
+    Point {
+        position: Finite3,
+        intensity: Color,
+    },
+    Directional {
+        direction: Direction,
+        irradiance: Color,
+    },
+    Sky {
+        radiance: Color,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum MaterialFile {
+    Layered {
+        substrate: SubstrateValue,
+        coupling: CouplingFile,
+        #[serde(default)]
+        layers: Vec<LayerFile>,
+    },
+    Diffuse {
+        albedo: Albedo,
+    },
+    Conductor {
+        preset: Option<String>,
+        eta: Option<Color>,
+        k: Option<Color>,
+        roughness: NonNegative,
+    },
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum CouplingFile {
+    Physical,
+    DorseyHanrahan,
+    Pharr,
+    RatioSquared,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LayerFile {
+    preset: String,
+    thickness: Option<ThicknessValue>,
+    thickness_map: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectFile {
+    name: Option<String>,
+    material: Spanned<String>,
+    mesh: Option<Spanned<String>>,
+    sphere: Option<SphereFile>,
+    plane: Option<PlaneFile>,
+    scale: Option<Positive>,
+    rotate_y: Option<Finite>,
+    translate: Option<Finite3>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SphereFile {
+    center: Finite3,
+    radius: Positive,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlaneFile {
+    point: Finite3,
+    normal: Direction,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum EnvironmentFile {
+    Urban,
+    Marine,
+    Rural,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum SpaceFile {
+    Texture,
+    Screen,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AgingFile {
+    environment: EnvironmentFile,
+    years: Spanned<Vec<NonNegative>>,
+    seed: Option<u64>,
+    map_size: Option<[PositiveU32; 2]>,
+    space: Option<SpaceFile>,
+    exposure_rays: Option<PositiveU32>,
+    max_distance: Option<PositiveOrInf>,
+    accessibility: Option<bool>,
+    gutter: Option<u32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RenderFile {
+    spp: Option<PositiveU32>,
+    max_depth: Option<u32>,
+    seed: Option<u64>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Locating errors.
+
+/// The dotted key path of the value at byte `offset`: the last table header before it
+/// (`[[array]]` headers get their index), plus the key on the offset's line if there is one.
+fn field_at(source: &str, offset: usize) -> String {
+    let offset = offset.min(source.len());
+    let mut table = String::new();
+    let mut array_counts: BTreeMap<String, usize> = BTreeMap::new();
+    let mut line_start = 0;
+    for line in source.split_inclusive('\n') {
+        let line_end = line_start + line.len();
+        let trimmed = line.trim();
+        if let Some(name) = trimmed
+            .strip_prefix("[[")
+            .and_then(|r| r.split("]]").next())
+        {
+            let name = name.trim().to_owned();
+            let n = array_counts.entry(name.clone()).or_insert(0);
+            table = format!("{name}[{n}]");
+            *n += 1;
+        } else if let Some(name) = trimmed.strip_prefix('[').and_then(|r| r.split(']').next()) {
+            table = name.trim().to_owned();
+        }
+        if offset < line_end || line_end == source.len() {
+            let key = line
+                .split_once('=')
+                .map(|(k, _)| k.trim().to_owned())
+                .filter(|k| !k.is_empty() && !k.starts_with('[') && !k.starts_with('#'));
+            return match key {
+                Some(k) if table.is_empty() => k,
+                Some(k) => format!("{table}.{k}"),
+                None => table,
+            };
+        }
+        line_start = line_end;
+    }
+    table
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    source: &'a str,
+}
+
+impl Ctx<'_> {
+    fn error_at(
+        &self,
+        span: Range<usize>,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Error {
+        Error::parse(
+            Location::at_offset(self.path, self.source, span.start),
+            field,
+            message,
+        )
+    }
+
+    /// The 1-based line of the first occurrence of `needle` (a quoted string value).
+    fn line_of(&self, needle: &str) -> Option<usize> {
+        let quoted = [format!("\"{needle}\""), format!("'{needle}'")];
+        quoted
+            .iter()
+            .filter_map(|q| self.source.find(q.as_str()))
+            .min()
+            .map(|off| crate::error::line_col(self.source, off).0)
+    }
+
+    fn resolve(&self, relative: &str) -> PathBuf {
+        let base = self.path.parent().unwrap_or(Path::new(""));
+        base.join(relative)
+    }
+}
+
+/// Parses TOML scene text; `path` locates errors and is the base of relative paths.
+pub fn parse(source: &str, path: &Path) -> Result<Scene> {
+    let ctx = Ctx { path, source };
+    let file: SceneFile = toml::from_str(source).map_err(|e| {
+        let location = match e.span() {
+            Some(span) => Location::at_offset(path, source, span.start),
+            None => Location::file(path),
+        };
+        let field = e
+            .span()
+            .map(|s| field_at(source, s.start))
+            .unwrap_or_default();
+        Error::parse(location, field, e.message().trim().to_owned())
+    })?;
+
+    let camera_span = file.camera.span();
+    let c = file.camera.into_inner();
+    let camera = CameraSettings {
+        look_from: c.look_from.0,
+        look_at: c.look_at.0,
+        up: c.up.map_or(Vec3::Y, |d| d.0),
+        vfov_degrees: c.vfov.0,
+        width: c.resolution[0].0,
+        height: c.resolution[1].0,
+    };
+    if let Err(e) = camera.camera() {
+        return Err(ctx.error_at(camera_span, "camera", e.to_string()));
+    }
+
+    let lights = file
+        .lights
+        .into_iter()
+        .map(|l| match l {
+            LightFile::Point {
+                position,
+                intensity,
+            } => Light::Point {
+                position: position.0,
+                intensity: intensity.0,
+            },
+            LightFile::Directional {
+                direction,
+                irradiance,
+            } => Light::Directional {
+                direction: direction.0,
+                irradiance: irradiance.0,
+            },
+            LightFile::Sky { radiance } => Light::Sky {
+                radiance: radiance.0,
+            },
+        })
+        .collect();
+
+    let mut materials = Vec::new();
+    for (name, spanned) in file.materials {
+        let span = spanned.span();
+        let field = format!("materials.{name}");
+        let material = match spanned.into_inner() {
+            MaterialFile::Diffuse { albedo } => Material::Diffuse { albedo: albedo.0 },
+            MaterialFile::Conductor {
+                preset,
+                eta,
+                k,
+                roughness,
+            } => {
+                let ior = match (preset, eta, k) {
+                    (Some(p), None, None) => ConductorIor::Preset(p),
+                    (None, Some(eta), Some(k)) => ConductorIor::Complex { eta: eta.0, k: k.0 },
+                    _ => {
+                        return Err(ctx.error_at(
+                            span,
+                            field,
+                            "a conductor needs either `preset` or both `eta` and `k`",
+                        ))
+                    }
+                };
+                Material::Conductor(ConductorMaterial {
+                    ior,
+                    roughness: roughness.0,
+                })
+            }
+            MaterialFile::Layered {
+                substrate,
+                coupling,
+                layers,
+            } => {
+                let mut out = Vec::with_capacity(layers.len());
+                for (i, layer) in layers.into_iter().enumerate() {
+                    let lfield = format!("{field}.layers[{i}]");
+                    if layer.preset.is_empty() {
+                        return Err(ctx.error_at(span.clone(), lfield, "`preset` is empty"));
+                    }
+                    let thickness = match (layer.thickness, layer.thickness_map) {
+                        (Some(t), None) => t.0,
+                        (None, Some(map)) => {
+                            let resolved = ctx.resolve(&map);
+                            if !resolved.is_file() {
+                                let location = match ctx.line_of(&map) {
+                                    Some(line) => Location::line(path, line),
+                                    None => Location::at_offset(path, source, span.start),
+                                };
+                                return Err(Error::parse(
+                                    location,
+                                    format!("{lfield}.thickness_map"),
+                                    format!("file not found: {}", resolved.display()),
+                                ));
+                            }
+                            Thickness::Map(resolved)
+                        }
+                        (Some(_), Some(_)) => {
+                            return Err(ctx.error_at(
+                                span.clone(),
+                                lfield,
+                                "give `thickness` or `thickness_map`, not both",
+                            ))
+                        }
+                        (None, None) => {
+                            return Err(ctx.error_at(
+                                span.clone(),
+                                lfield,
+                                "missing `thickness` (µm or \"aging\") or `thickness_map`",
+                            ))
+                        }
+                    };
+                    out.push(Layer {
+                        preset: layer.preset,
+                        thickness,
+                    });
+                }
+                Material::Layered(LayeredMaterial {
+                    substrate: substrate.0,
+                    coupling: match coupling {
+                        CouplingFile::Physical => Coupling::Physical,
+                        CouplingFile::DorseyHanrahan => Coupling::DorseyHanrahan,
+                        CouplingFile::Pharr => Coupling::Pharr,
+                        CouplingFile::RatioSquared => Coupling::RatioSquared,
+                    },
+                    layers: out,
+                })
+            }
+        };
+        materials.push(NamedMaterial { name, material });
+    }
+
+    let mut objects = Vec::with_capacity(file.objects.len());
+    let mut mesh_cache: Vec<(PathBuf, Mesh)> = Vec::new();
+    for (i, spanned) in file.objects.into_iter().enumerate() {
+        let span = spanned.span();
+        let o = spanned.into_inner();
+        let field = format!("objects[{i}]");
+        let material = materials
+            .iter()
+            .position(|m| m.name == *o.material.get_ref())
+            .ok_or_else(|| {
+                let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+                ctx.error_at(
+                    o.material.span(),
+                    format!("{field}.material"),
+                    format!(
+                        "no material named \"{}\" (defined: {})",
+                        o.material.get_ref(),
+                        if known.is_empty() {
+                            "none".to_string()
+                        } else {
+                            known.join(", ")
+                        }
+                    ),
+                )
+            })?;
+        let has_transform = o.scale.is_some() || o.rotate_y.is_some() || o.translate.is_some();
+        let shape = match (o.mesh, o.sphere, o.plane) {
+            (Some(mesh), None, None) => {
+                let resolved = ctx.resolve(mesh.get_ref());
+                let loaded = match mesh_cache.iter().find(|(p, _)| *p == resolved) {
+                    Some((_, m)) => m.clone(),
+                    None => {
+                        let m = Mesh::load_obj(&resolved).map_err(|e| match e {
+                            Error::Io { source, .. } => ctx.error_at(
+                                mesh.span(),
+                                format!("{field}.mesh"),
+                                format!("cannot read {}: {source}", resolved.display()),
+                            ),
+                            other => other,
+                        })?;
+                        mesh_cache.push((resolved, m.clone()));
+                        m
+                    }
+                };
+                let t = Transform {
+                    scale: o.scale.map_or(1.0, |s| s.0),
+                    rotate_y_degrees: o.rotate_y.map_or(0.0, |r| r.0),
+                    translate: o.translate.map_or(Vec3::ZERO, |t| t.0),
+                };
+                Shape::Mesh(loaded.transformed(&t))
+            }
+            (None, Some(s), None) if !has_transform => Shape::Sphere(Sphere {
+                center: s.center.0,
+                radius: s.radius.0,
+            }),
+            (None, None, Some(p)) if !has_transform => Shape::Plane(Plane {
+                point: p.point.0,
+                normal: p.normal.0,
+            }),
+            (None, Some(_), None) | (None, None, Some(_)) => {
+                return Err(ctx.error_at(
+                    span,
+                    field,
+                    "`scale`, `rotate_y` and `translate` apply to meshes only",
+                ))
+            }
+            _ => {
+                return Err(ctx.error_at(
+                    span,
+                    field,
+                    "an object needs exactly one of `mesh`, `sphere` or `plane`",
+                ))
+            }
+        };
+        objects.push(Object {
+            name: o.name.unwrap_or_else(|| format!("object{i}")),
+            shape,
+            material,
+        });
+    }
+
+    let aging = match file.aging {
+        None => None,
+        Some(a) => {
+            let years_span = a.years.span();
+            let years: Vec<f32> = a.years.into_inner().into_iter().map(|y| y.0).collect();
+            if years.is_empty() {
+                return Err(ctx.error_at(years_span, "aging.years", "needs at least one age"));
+            }
+            if years.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(ctx.error_at(
+                    years_span,
+                    "aging.years",
+                    format!("ages must be strictly ascending, got {years:?}"),
+                ));
+            }
+            let map_size = a
+                .map_size
+                .map_or((512, 512), |[w, h]| (w.0 as usize, h.0 as usize));
+            Some(Aging {
+                environment: match a.environment {
+                    EnvironmentFile::Urban => Environment::Urban,
+                    EnvironmentFile::Marine => Environment::Marine,
+                    EnvironmentFile::Rural => Environment::Rural,
+                },
+                years,
+                seed: a.seed.unwrap_or(0),
+                map_size,
+                space: match a.space.unwrap_or(SpaceFile::Texture) {
+                    SpaceFile::Texture => BakeSpace::Texture,
+                    SpaceFile::Screen => BakeSpace::Screen,
+                },
+                exposure_rays: a.exposure_rays.map_or(64, |n| n.0),
+                max_distance: a.max_distance.map_or(f32::INFINITY, |d| d.0),
+                accessibility: a.accessibility.unwrap_or(false),
+                gutter: a.gutter.unwrap_or(4),
+            })
+        }
+    };
+
+    let render = file.render.map_or_else(RenderSettings::default, |r| {
+        let d = RenderSettings::default();
+        RenderSettings {
+            spp: r.spp.map_or(d.spp, |s| s.0),
+            max_depth: r.max_depth.unwrap_or(d.max_depth),
+            seed: r.seed.unwrap_or(d.seed),
+        }
+    });
+
+    Ok(Scene {
+        path: path.to_path_buf(),
+        camera,
+        lights,
+        materials,
+        objects,
+        aging,
+        render,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[camera]
+look_from = [0, 1, 5]
+look_at = [0, 1, 0]
+vfov = 40
+resolution = [64, 48]
+
+[[lights]]
+type = "sky"
+radiance = [0.5, 0.6, 0.8]
+
+[[lights]]
+type = "directional"
+direction = [0, -2, 0]
+irradiance = [3, 3, 3]
+
+[materials.ground]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+
+[materials.metal]
+type = "conductor"
+preset = "copper"
+roughness = 0.2
+
+[materials.patina]
+type = "layered"
+substrate = "copper"
+coupling = "dorsey_hanrahan"
+layers = [ { preset = "cuprite", thickness = 0.8 }, { preset = "brochantite", thickness = "aging" } ]
+
+[[objects]]
+plane = { point = [0, 0, 0], normal = [0, 1, 0] }
+material = "ground"
+
+[[objects]]
+name = "ball"
+sphere = { center = [0, 1, 0], radius = 1 }
+material = "patina"
+
+[aging]
+environment = "marine"
+years = [1, 10]
+space = "screen"
+
+[render]
+spp = 4
+"#;
+
+    #[test]
+    fn minimal_scene_parses_into_the_right_values() {
+        let s = parse(MINIMAL, Path::new("/tmp/scene.toml")).unwrap();
+        assert_eq!((s.camera.width, s.camera.height), (64, 48));
+        assert_eq!(s.camera.up, Vec3::Y);
+        assert_eq!(s.lights.len(), 2);
+        assert_eq!(
+            s.lights[1],
+            Light::Directional {
+                direction: -Vec3::Y,
+                irradiance: Vec3::splat(3.0)
+            }
+        );
+        // BTreeMap order: ground, metal, patina.
+        let names: Vec<&str> = s.materials.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["ground", "metal", "patina"]);
+        let Material::Layered(l) = &s.materials[2].material else {
+            panic!("layered")
+        };
+        assert_eq!(l.coupling, Coupling::DorseyHanrahan);
+        assert_eq!(l.layers[0].thickness, Thickness::Constant(0.8));
+        assert_eq!(l.layers[1].thickness, Thickness::Aging);
+        assert_eq!(s.objects[1].name, "ball");
+        assert_eq!(s.material_of(1).unwrap().name, "patina");
+        let aging = s.aging.unwrap();
+        assert_eq!(aging.environment, Environment::Marine);
+        assert_eq!(aging.space, BakeSpace::Screen);
+        assert_eq!(aging.exposure_rays, 64);
+        assert_eq!(s.render.spp, 4);
+        assert_eq!(s.render.max_depth, 8);
+    }
+
+    fn err(text: &str) -> Error {
+        parse(text, Path::new("bad.toml")).unwrap_err()
+    }
+
+    #[test]
+    fn bad_values_name_file_line_and_field() {
+        let bad = MINIMAL.replace("vfov = 40", "vfov = -40");
+        let e = err(&bad);
+        let line = bad.lines().position(|l| l.starts_with("vfov")).unwrap() + 1;
+        assert_eq!(e.location().unwrap().line, Some(line), "{e}");
+        assert!(e.to_string().contains("camera.vfov"), "{e}");
+        assert!(e.to_string().contains("-40"), "{e}");
+
+        let unknown = MINIMAL.replace("spp = 4", "spp = 4\nsamples = 3");
+        let e = err(&unknown);
+        assert!(e.to_string().contains("samples"), "{e}");
+        let line = unknown
+            .lines()
+            .position(|l| l.starts_with("samples"))
+            .unwrap()
+            + 1;
+        assert_eq!(e.location().unwrap().line, Some(line), "{e}");
+
+        let e = err(&MINIMAL.replace("material = \"ground\"", "material = \"grund\""));
+        assert!(e.to_string().contains("objects[0].material"), "{e}");
+        assert!(e.to_string().contains("grund"), "{e}");
+
+        let e = err(&MINIMAL.replace("albedo = [0.5, 0.5, 0.5]", "albedo = [0.5, 1.5, 0.5]"));
+        assert!(e.to_string().contains("[0, 1]"), "{e}");
+        assert!(e.location().unwrap().line.is_some(), "{e}");
+
+        let e = err(&MINIMAL.replace("years = [1, 10]", "years = [10, 1]"));
+        assert!(e.to_string().contains("aging.years"), "{e}");
+
+        let e = err(&MINIMAL.replace("coupling = \"dorsey_hanrahan\"", "coupling = \"dh\""));
+        assert!(e.to_string().contains("dh"), "{e}");
+        assert!(e.location().unwrap().line.is_some(), "{e}");
+
+        let e = err(&MINIMAL.replace("direction = [0, -2, 0]", "direction = [0, 0, 0]"));
+        assert!(e.to_string().contains("direction"), "{e}");
+    }
+
+    #[test]
+    fn missing_files_are_errors_with_line_and_field() {
+        let text = MINIMAL.replace(
+            "sphere = { center = [0, 1, 0], radius = 1 }",
+            "mesh = \"nowhere/statue.obj\"",
+        );
+        let e = err(&text);
+        let line = text.lines().position(|l| l.contains("nowhere")).unwrap() + 1;
+        assert_eq!(e.location().unwrap().line, Some(line), "{e}");
+        assert!(e.to_string().contains("objects[1].mesh"), "{e}");
+        assert!(e.to_string().contains("statue.obj"), "{e}");
+
+        let text = MINIMAL.replace("thickness = 0.8", "thickness_map = \"maps/none.exr\"");
+        let e = err(&text);
+        let line = text.lines().position(|l| l.contains("none.exr")).unwrap() + 1;
+        assert_eq!(e.location().unwrap().line, Some(line), "{e}");
+        assert!(e.to_string().contains("layers[0].thickness_map"), "{e}");
+    }
+
+    #[test]
+    fn field_path_counts_array_tables() {
+        let s = "[camera]\nx = 1\n[[objects]]\na = 1\n[[objects]]\nb = 2\n";
+        assert_eq!(field_at(s, s.find("x =").unwrap()), "camera.x");
+        assert_eq!(field_at(s, s.find("b =").unwrap() + 4), "objects[1].b");
+    }
+}
