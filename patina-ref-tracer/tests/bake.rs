@@ -7,7 +7,8 @@ use std::path::Path;
 use glam::{Vec2, Vec3};
 use patina_maps::GeomMaps;
 use patina_ref_tracer::bake::{
-    bake_screen, bake_texture, exposure_at, no_progress, BakeOptions, TextureLayout,
+    bake_screen, bake_texture, exposure_at, no_progress, texel_positions, BakeOptions,
+    TextureLayout,
 };
 use patina_ref_tracer::geometry::{Mesh, Plane, WorldBuilder};
 use patina_ref_tracer::scene::{BakedGeometry, Scene};
@@ -257,4 +258,59 @@ fn invalid_bake_arguments_are_errors() {
         ..options(1)
     };
     assert!(bake_screen(&world, &cam, &nan, &no_progress).is_err());
+}
+
+#[test]
+fn statue_on_the_ground_down_facing_texels_are_less_exposed() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/maria.obj");
+    let mut b = WorldBuilder::new();
+    let mesh = Mesh::load_obj(&path).unwrap();
+    let statue = b.add_mesh(mesh.clone());
+    b.add_plane(Plane {
+        point: Vec3::ZERO,
+        normal: Vec3::Y,
+    });
+    let world = b.build();
+    let layout = TextureLayout {
+        width: 64,
+        height: 64,
+        gutter: 1,
+    };
+    let opts = BakeOptions {
+        exposure_rays: 16,
+        max_distance: 2.0,
+        seed: 3,
+        ..BakeOptions::default()
+    };
+    let maps = bake_texture(&world, statue, layout, &opts, &no_progress).unwrap();
+    let positions = texel_positions(&mesh, layout).unwrap();
+    let covered = maps.covered_count();
+    assert!(covered > 64 * 64 / 4, "covered {covered}");
+    // Physical expectation, not a recorded value: surfaces facing up see the sky, surfaces
+    // tilted down see the statue and the ground. The underside of the base (y = 0, in contact
+    // with the ground, actually a hair below it) is left out.
+    let (mut up, mut n_up, mut down, mut n_down) = (0.0f32, 0, 0.0f32, 0);
+    for y in 0..64 {
+        for x in 0..64 {
+            assert_eq!(maps.coverage.get(x, y), positions[y * 64 + x].is_some());
+            let Some(p) = positions[y * 64 + x] else {
+                continue;
+            };
+            if p.y < 0.01 {
+                continue;
+            }
+            let (i, e) = (maps.incline.get(x, y), maps.exposure.get(x, y));
+            assert!((-1.0..=1.0).contains(&i) && (0.0..=1.0).contains(&e));
+            if i > 0.7 {
+                up += e;
+                n_up += 1;
+            } else if i < -0.2 {
+                down += e;
+                n_down += 1;
+            }
+        }
+    }
+    assert!(n_up > 10 && n_down > 10, "{n_up} up, {n_down} down");
+    let (up, down) = (up / n_up as f32, down / n_down as f32);
+    assert!(up > down + 0.15, "up {up}, down {down}");
 }

@@ -25,7 +25,7 @@ use crate::error::{Error, Result};
 pub use exposure::{exposure_at, ExposureSample};
 pub use incline::incline;
 pub use screen::bake_screen;
-pub use texture::{bake_texture, TextureLayout};
+pub use texture::{bake_texture, texel_positions, TextureLayout};
 
 /// Progress callback: `(rows done, rows total)`; called from worker threads.
 pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);

@@ -260,17 +260,23 @@ fn rasterise(mesh: &Mesh, uvs: &[Vec2], w: usize, h: usize, gutter: u32) -> Texe
     }
 }
 
-/// The surface position a texel samples, if any (for tests and tools).
+/// The surface position each texel of `layout` samples (row-major; `None` where the texel is
+/// neither in a UV chart nor in the gutter), exactly as [`bake_texture`] places its samples.
+/// `None` overall if the mesh has no UVs or the layout is empty.
 #[must_use]
-pub fn texel_position(mesh: &Mesh, layout: TextureLayout, x: usize, y: usize) -> Option<Vec3> {
+pub fn texel_positions(mesh: &Mesh, layout: TextureLayout) -> Option<Vec<Option<Vec3>>> {
     let uvs = mesh.uvs.as_ref()?;
-    if x >= layout.width || y >= layout.height {
+    if layout.width == 0 || layout.height == 0 {
         return None;
     }
     let s = rasterise(mesh, uvs, layout.width, layout.height, layout.gutter);
-    let i = y * layout.width + x;
-    (s.triangle[i] != EMPTY)
-        .then(|| surface_point(mesh, s.triangle[i] as usize, s.barycentric[i]).position)
+    Some(
+        s.triangle
+            .iter()
+            .zip(&s.barycentric)
+            .map(|(&t, &b)| (t != EMPTY).then(|| surface_point(mesh, t as usize, b).position))
+            .collect(),
+    )
 }
 
 #[cfg(test)]
