@@ -4,9 +4,11 @@
 //! - `job_2003`: the 2003 report's preprocessing job: BVH build plus screen-space incline and
 //!   exposure at 200x200 with 64 exposure rays per pixel (the report took 63 minutes for a
 //!   15k-triangle statue; the target here is <= 0.5 s).
-//! - `occlusion_rays_parallel` / `occlusion_rays_single_thread`: throughput of any-hit rays
-//!   from points on the statue in cosine-distributed directions (target >= 8 Mrays/s).
-//! - `closest_hit_rays_parallel`: the same rays with closest-hit queries.
+//! - `occlusion_rays_*`: throughput of any-hit rays leaving the statue's surface in
+//!   cosine-distributed directions (target >= 8 Mrays/s), in bake order (64 rays per point,
+//!   point after point, as an exposure bake casts them) on all threads and on one, and in random
+//!   order (no coherence between consecutive rays).
+//! - `closest_hit_rays_bake_order_parallel`: the bake-order rays with closest-hit queries.
 //!
 //! Run with `cargo bench -p patina-ref-tracer`.
 
@@ -61,25 +63,49 @@ fn camera() -> Camera {
 }
 
 const RAY_COUNT: usize = 1 << 20;
+const RAYS_PER_POINT: usize = 64;
 
-/// Rays leaving the statue's surface (at its vertices) in cosine-distributed directions:
-/// the rays an exposure bake casts.
-fn surface_rays() -> &'static [Ray] {
+/// A ray leaving vertex `v` of the statue in cosine-distributed direction number `k`.
+fn vertex_ray(m: &Mesh, v: usize, key: u64) -> Ray {
+    let mut rng = SampleRng::new(1, key, 0);
+    let n = m.normals[v];
+    let (t, b) = orthonormal_basis(n);
+    let l = cosine_hemisphere(rng.next_2d());
+    let d = t * l.x + b * l.y + n * l.z;
+    Ray::new(offset_origin(m.positions[v], n, d), d)
+}
+
+/// Exposure-bake rays in the order a bake casts them: 64 cosine-distributed rays from each
+/// surface point (the statue's vertices, in file order), point after point.
+fn bake_order_rays() -> &'static [Ray] {
+    static RAYS: OnceLock<Vec<Ray>> = OnceLock::new();
+    RAYS.get_or_init(|| {
+        let m = maria();
+        (0..RAY_COUNT)
+            .map(|i| vertex_ray(m, (i / RAYS_PER_POINT) % m.positions.len(), i as u64))
+            .collect()
+    })
+}
+
+/// The same kind of rays, each from a random vertex: no coherence between consecutive rays
+/// (the worst case for caches).
+fn random_order_rays() -> &'static [Ray] {
     static RAYS: OnceLock<Vec<Ray>> = OnceLock::new();
     RAYS.get_or_init(|| {
         let m = maria();
         (0..RAY_COUNT)
             .map(|i| {
-                let mut rng = SampleRng::new(1, i as u64, 0);
-                let v = (rng.next_u64() % m.positions.len() as u64) as usize;
-                let n = m.normals[v];
-                let (t, b) = orthonormal_basis(n);
-                let l = cosine_hemisphere(rng.next_2d());
-                let d = t * l.x + b * l.y + n * l.z;
-                Ray::new(offset_origin(m.positions[v], n, d), d)
+                let v = SampleRng::new(2, i as u64, 0).next_u64() % m.positions.len() as u64;
+                vertex_ray(m, v as usize, i as u64)
             })
             .collect()
     })
+}
+
+fn count_occluded_parallel(w: &World, rays: &[Ray]) -> usize {
+    rays.par_chunks(4096)
+        .map(|c| c.iter().filter(|r| w.is_occluded(r, f32::INFINITY)).count())
+        .sum()
 }
 
 #[divan::bench(sample_count = 20)]
@@ -104,20 +130,16 @@ fn job_2003(bencher: Bencher) {
 }
 
 #[divan::bench(sample_count = 10)]
-fn occlusion_rays_parallel(bencher: Bencher) {
-    let w = world();
-    let rays = surface_rays();
-    bencher.counter(ItemsCount::new(rays.len())).bench(|| {
-        rays.par_chunks(4096)
-            .map(|c| c.iter().filter(|r| w.is_occluded(r, f32::INFINITY)).count())
-            .sum::<usize>()
-    });
+fn occlusion_rays_bake_order_parallel(bencher: Bencher) {
+    let (w, rays) = (world(), bake_order_rays());
+    bencher
+        .counter(ItemsCount::new(rays.len()))
+        .bench(|| count_occluded_parallel(w, rays));
 }
 
 #[divan::bench(sample_count = 10)]
-fn occlusion_rays_single_thread(bencher: Bencher) {
-    let w = world();
-    let rays = surface_rays();
+fn occlusion_rays_bake_order_single_thread(bencher: Bencher) {
+    let (w, rays) = (world(), bake_order_rays());
     bencher.counter(ItemsCount::new(rays.len())).bench(|| {
         rays.iter()
             .filter(|r| w.is_occluded(r, f32::INFINITY))
@@ -126,9 +148,16 @@ fn occlusion_rays_single_thread(bencher: Bencher) {
 }
 
 #[divan::bench(sample_count = 10)]
-fn closest_hit_rays_parallel(bencher: Bencher) {
-    let w = world();
-    let rays = surface_rays();
+fn occlusion_rays_random_order_parallel(bencher: Bencher) {
+    let (w, rays) = (world(), random_order_rays());
+    bencher
+        .counter(ItemsCount::new(rays.len()))
+        .bench(|| count_occluded_parallel(w, rays));
+}
+
+#[divan::bench(sample_count = 10)]
+fn closest_hit_rays_bake_order_parallel(bencher: Bencher) {
+    let (w, rays) = (world(), bake_order_rays());
     bencher.counter(ItemsCount::new(rays.len())).bench(|| {
         rays.par_chunks(4096)
             .map(|c| {

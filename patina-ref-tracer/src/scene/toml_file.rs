@@ -914,6 +914,22 @@ spp = 4
 
         let e = err(&MINIMAL.replace("direction = [0, -2, 0]", "direction = [0, 0, 0]"));
         assert!(e.to_string().contains("direction"), "{e}");
+
+        // Unknown keys inside tagged tables (lights, materials) are errors with a line too.
+        for (from, to, key) in [
+            (
+                "radiance = [0.5, 0.6, 0.8]",
+                "radiance = [0.5, 0.6, 0.8]\ncolour = 1",
+                "colour",
+            ),
+            ("roughness = 0.2", "roughness = 0.2\nshine = 3", "shine"),
+        ] {
+            let e = err(&MINIMAL.replace(from, to));
+            assert!(e.to_string().contains(key), "{e}");
+            assert!(e.location().unwrap().line.is_some(), "{e}");
+        }
+        let e = err(&MINIMAL.replace("type = \"sky\"", "type = \"area\""));
+        assert!(e.to_string().contains("area"), "{e}");
     }
 
     #[test]
