@@ -314,3 +314,36 @@ fn statue_on_the_ground_down_facing_texels_are_less_exposed() {
     let (up, down) = (up / n_up as f32, down / n_down as f32);
     assert!(up > down + 0.15, "up {up}, down {down}");
 }
+
+#[test]
+fn screen_space_scene_bake_covers_only_the_aged_object() {
+    let mut scene = scene_with_camera(Vec3::new(0.0, 3.0, 3.0));
+    scene.aging.as_mut().unwrap().space = patina_ref_tracer::scene::BakeSpace::Screen;
+    let world = scene.build_world();
+    let BakedGeometry::Screen(maps) = scene.bake_geometry(&world, &no_progress).unwrap() else {
+        panic!("screen space expected")
+    };
+    // Compare with what each pixel's primary ray hits: object 0 is the aged quad.
+    let cam = scene.camera.camera().unwrap();
+    let (mut quad, mut other) = (0, 0);
+    for y in 0..cam.height() {
+        for x in 0..cam.width() {
+            let hit = world.intersect(&cam.pixel_ray(x, y), f32::INFINITY);
+            let on_quad = hit.is_some_and(|h| h.object == 0);
+            assert_eq!(
+                maps.coverage.get(x as usize, y as usize),
+                on_quad,
+                "pixel {x},{y}"
+            );
+            if on_quad {
+                quad += 1;
+            } else if hit.is_some() {
+                other += 1;
+            }
+        }
+    }
+    assert!(
+        quad > 0 && other > 0,
+        "{quad} quad pixels, {other} sphere pixels"
+    );
+}

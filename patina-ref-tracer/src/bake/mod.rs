@@ -24,7 +24,7 @@ use crate::error::{Error, Result};
 
 pub use exposure::{exposure_at, ExposureSample};
 pub use incline::incline;
-pub use screen::bake_screen;
+pub use screen::{bake_screen, bake_screen_objects};
 pub use texture::{bake_texture, texel_positions, TextureLayout};
 
 /// Progress callback: `(rows done, rows total)`; called from worker threads.

@@ -1,7 +1,8 @@
 //! Screen-space baking (the 2003 report's method): one primary ray through each pixel centre;
 //! where it hits, incline from the shading normal and exposure at the hit point. Normals are
 //! flipped to the side the camera sees, so a plane seen from below reads as down-facing.
-//! Pixels that see nothing are uncovered (incline 0, exposure 0, coverage false).
+//! Pixels that see nothing, or see an object not in the bake's object list, are uncovered
+//! (incline 0, exposure 0, coverage false); other objects still occlude exposure rays.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -17,6 +18,18 @@ use crate::geometry::World;
 pub fn bake_screen(
     world: &World,
     camera: &Camera,
+    options: &BakeOptions,
+    progress: Progress<'_>,
+) -> Result<GeomMaps> {
+    bake_screen_objects(world, camera, None, options, progress)
+}
+
+/// Like [`bake_screen`], but only pixels whose primary ray hits one of `objects` are covered
+/// (`None` = every object). Used to bake the aged objects of a scene without, say, its ground.
+pub fn bake_screen_objects(
+    world: &World,
+    camera: &Camera,
+    objects: Option<&[u32]>,
     options: &BakeOptions,
     progress: Progress<'_>,
 ) -> Result<GeomMaps> {
@@ -43,6 +56,9 @@ pub fn bake_screen(
                 let Some(hit) = world.intersect(&ray, f32::INFINITY) else {
                     continue;
                 };
+                if objects.is_some_and(|o| !o.contains(&hit.object)) {
+                    continue;
+                }
                 let ng = hit.facing_geometric_normal();
                 let mut ns = hit.facing_shading_normal();
                 if ns.dot(ng) <= 0.0 {

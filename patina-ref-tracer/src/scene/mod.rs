@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use patina_maps::GeomMaps;
 
-use crate::bake::{bake_screen, bake_texture, BakeOptions, Progress, TextureLayout};
+use crate::bake::{bake_screen_objects, bake_texture, BakeOptions, Progress, TextureLayout};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::geometry::{Mesh, Plane, Sphere, World, WorldBuilder};
@@ -367,8 +367,9 @@ impl Scene {
             .collect()
     }
 
-    /// Bakes the geometry maps the `[aging]` table asks for: screen space for the camera, or
-    /// texture space for every aged mesh object.
+    /// Bakes the geometry maps the `[aging]` table asks for: screen space for the camera
+    /// (covering the pixels that see an aged mesh object), or texture space for every aged mesh
+    /// object. Without aged objects, screen space covers everything the camera sees.
     pub fn bake_geometry(&self, world: &World, progress: Progress<'_>) -> Result<BakedGeometry> {
         let aging = self
             .aging
@@ -376,12 +377,17 @@ impl Scene {
             .ok_or_else(|| Error::invalid("aging", "the scene has no [aging] table".to_string()))?;
         let options = aging.bake_options();
         match aging.space {
-            BakeSpace::Screen => Ok(BakedGeometry::Screen(bake_screen(
-                world,
-                &self.camera.camera()?,
-                &options,
-                progress,
-            )?)),
+            BakeSpace::Screen => {
+                let aged: Vec<u32> = self.aged_mesh_objects().iter().map(|&i| i as u32).collect();
+                let only = (!aged.is_empty()).then_some(aged.as_slice());
+                Ok(BakedGeometry::Screen(bake_screen_objects(
+                    world,
+                    &self.camera.camera()?,
+                    only,
+                    &options,
+                    progress,
+                )?))
+            }
             BakeSpace::Texture => {
                 let layout = TextureLayout {
                     width: aging.map_size.0,

@@ -304,13 +304,15 @@ pub fn parse(source: &str, path: &Path) -> Result<Scene> {
                 }
                 spheres.push((m, Sphere { center, radius }));
             }
-            other => return Err(Error::Unsupported {
-                location: Location::line(path, line),
-                what: format!(
+            other => {
+                return Err(Error::Unsupported {
+                    location: Location::line(path, line),
+                    what: format!(
                     "command `{other}` (supported: #camera, #background, #ambient, #light_point, \
                          #light_dir, #material, #vertex, #shape_triangle, #shape_sphere)"
                 ),
-            }),
+                })
+            }
         }
     }
 
