@@ -236,6 +236,31 @@ impl LayerMaps {
         top + (bottom - top) * ty
     }
 
+    /// Bilinear samples of every layer at `(u, v)` (as [`LayerMaps::sample_uv`]) written into
+    /// `out`, bottom first; the texel weights are computed once for all layers. `out` shorter
+    /// than `layer_count()` receives the bottom layers only. Empty maps give zeros.
+    #[inline]
+    pub fn sample_uv_all(&self, u: f32, v: f32, out: &mut [f32]) {
+        if self.width == 0 || self.height == 0 {
+            out.fill(0.0);
+            return;
+        }
+        let (x0, x1, tx) = bilinear_axis(u * self.width as f32, self.width);
+        let (y0, y1, ty) = bilinear_axis((1.0 - v) * self.height as f32, self.height);
+        let corners = [
+            self.locate(x0, y0),
+            self.locate(x1, y0),
+            self.locate(x0, y1),
+            self.locate(x1, y1),
+        ];
+        for (layer, o) in self.layers.iter().zip(out.iter_mut()) {
+            let [a, b, c, d] = corners.map(|(t, i)| layer[t].as_ref().map_or(0.0, |tile| tile[i]));
+            let top = a + (b - a) * tx;
+            let bottom = c + (d - c) * tx;
+            *o = top + (bottom - top) * ty;
+        }
+    }
+
     /// Sum of all layers' thickness at `(x, y)`.
     #[inline]
     #[must_use]
@@ -567,6 +592,17 @@ mod tests {
             (0.37, 0.81),
         ] {
             assert_eq!(lm.sample_uv(0, u, v), m.sample_uv(u, v));
+        }
+        // All layers at once equals layer by layer (three layers, one absent).
+        let mut three = LayerMaps::new(70, 45, 3);
+        three.set_layer(0, &m).unwrap();
+        three.set_layer(2, &m.map(|v| v * 2.0 + 1.0)).unwrap();
+        for &(u, v) in &[(0.13f32, 0.77f32), (0.5, 0.5), (1.2, -0.3)] {
+            let mut all = [9.0f32; 3];
+            three.sample_uv_all(u, v, &mut all);
+            for (l, &a) in all.iter().enumerate() {
+                assert_eq!(a, three.sample_uv(l, u, v));
+            }
         }
         // Zero tiles are freed by set_layer and prune.
         let zero = Map::new(70, 45, 0.0f32);
