@@ -87,6 +87,23 @@ struct NonNegative(f32);
 #[derive(Clone, Copy, Debug)]
 struct Finite(f32);
 
+/// A field of view in degrees, in `(0, 180)`.
+#[derive(Clone, Copy, Debug)]
+struct FieldOfView(f32);
+
+impl<'de> Deserialize<'de> for FieldOfView {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let x = f32::deserialize(d)?;
+        if x > 0.0 && x < 180.0 {
+            Ok(FieldOfView(x))
+        } else {
+            Err(de::Error::custom(format!(
+                "the vertical field of view must be in (0, 180) degrees, got {x}"
+            )))
+        }
+    }
+}
+
 /// An integer `>= 1`.
 #[derive(Clone, Copy, Debug)]
 struct PositiveU32(u32);
@@ -309,7 +326,7 @@ struct CameraFile {
     look_from: Finite3,
     look_at: Finite3,
     up: Option<Direction>,
-    vfov: Positive,
+    vfov: FieldOfView,
     resolution: [PositiveU32; 2],
 }
 
