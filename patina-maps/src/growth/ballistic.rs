@@ -13,7 +13,7 @@
 //! probability is the scaling weight, and particle `i` draws from a hash of `(seed, i)`. BD
 //! is sequential and runs in particle order.
 
-use super::{check_geom, check_layer, check_non_negative, Scaling};
+use super::{check_factor, check_geom, check_layer, check_non_negative, Scaling};
 use crate::rng::{below, hash4, mix64};
 use crate::{GeomMaps, LayerMaps, MapError};
 use alloc::vec::Vec;
@@ -74,7 +74,7 @@ impl BallisticDeposition {
         geom: &GeomMaps,
         seed: u64,
     ) -> Result<u64, MapError> {
-        check_non_negative("ballistic_deposition.factor", self.factor)?;
+        check_factor("ballistic_deposition.factor", self.factor)?;
         check_non_negative("ballistic_deposition.amount", self.amount)?;
         self.scaling.validate()?;
         check_layer(layers, layer)?;
@@ -204,5 +204,15 @@ mod tests {
             a.layer_map(0).map(f32::to_bits),
             run().layer_map(0).map(f32::to_bits)
         );
+        let mut lm = LayerMaps::new(40, 40, 1);
+        assert!(BallisticDeposition::new(f32::NAN, 1.0)
+            .grow(&mut lm, 0, &g, 0)
+            .is_err());
+        assert!(BallisticDeposition::new(1.0, -1.0)
+            .grow(&mut lm, 0, &g, 0)
+            .is_err());
+        assert!(BallisticDeposition::new(1e7, 1.0)
+            .grow(&mut lm, 0, &g, 0)
+            .is_err());
     }
 }

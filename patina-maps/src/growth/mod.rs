@@ -17,7 +17,7 @@ mod random;
 mod steady;
 
 pub use ballistic::BallisticDeposition;
-pub use random::{Active, RandomDeposition};
+pub use random::{Active, RandomDeposition, MAX_RELAXATION_RADIUS};
 pub use steady::SteadyThickening;
 
 use crate::map::MapError;
@@ -92,6 +92,22 @@ pub(crate) fn check_non_negative(name: &'static str, v: f32) -> Result<(), MapEr
             name,
             value: f64::from(v),
             requirement: "finite and >= 0",
+        })
+    }
+}
+
+/// Largest accepted particle factor (particles per texel): guards against runs that would
+/// take hours, not a physical limit.
+pub const MAX_FACTOR: f32 = 1.0e6;
+
+pub(crate) fn check_factor(name: &'static str, v: f32) -> Result<(), MapError> {
+    if v.is_finite() && (0.0..=MAX_FACTOR).contains(&v) {
+        Ok(())
+    } else {
+        Err(MapError::BadParameter {
+            name,
+            value: f64::from(v),
+            requirement: "finite and in [0, 1e6]",
         })
     }
 }

@@ -22,7 +22,7 @@
 //! previous ones); it runs single-threaded in particle order, so it too is bit-identical for
 //! any thread count of the caller.
 
-use super::{check_geom, check_layer, check_non_negative, Scaling};
+use super::{check_factor, check_geom, check_layer, check_non_negative, Scaling};
 use crate::rng::{below, hash4, mix64};
 use crate::{GeomMaps, LayerMaps, Map, MapError};
 use alloc::vec;
@@ -31,6 +31,9 @@ use alloc::vec::Vec;
 /// Stream id of RD's random numbers (ASCII "RD").
 const STREAM: u64 = 0x5244;
 const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// Largest accepted relaxation radius, texels (the disc has ~pi r^2 offsets).
+pub const MAX_RELAXATION_RADIUS: u32 = 256;
 
 /// Which texels receive particles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -118,7 +121,14 @@ impl RandomDeposition {
         weights: Option<&Map<f32>>,
         seed: u64,
     ) -> Result<u64, MapError> {
-        check_non_negative("random_deposition.factor", self.factor)?;
+        check_factor("random_deposition.factor", self.factor)?;
+        if self.relaxation_radius > MAX_RELAXATION_RADIUS {
+            return Err(MapError::BadParameter {
+                name: "random_deposition.relaxation_radius",
+                value: f64::from(self.relaxation_radius),
+                requirement: "at most 256 texels",
+            });
+        }
         check_non_negative("random_deposition.amount", self.amount)?;
         self.scaling.validate()?;
         check_layer(layers, layer)?;

@@ -29,6 +29,9 @@ pub const CONTROL_ROW_SPACING: usize = 5;
 /// Relative noise amplitude at the control points, from the 2003 report (1/5 of the rate).
 pub const NOISE_FRACTION: f32 = 0.2;
 
+/// Most steps accepted in one call (guards against runs that would take hours).
+pub const MAX_STEPS: u32 = 1_000_000;
+
 /// Steady thickening: smooth growth at `rate` µm per step with low-frequency noise.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SteadyThickening {
@@ -93,6 +96,13 @@ impl SteadyThickening {
         seed: u64,
     ) -> Result<(), MapError> {
         check_non_negative("steady_thickening.rate", self.rate)?;
+        if steps > MAX_STEPS || first_step.checked_add(steps).is_none() {
+            return Err(MapError::BadParameter {
+                name: "steady_thickening.steps",
+                value: f64::from(steps),
+                requirement: "at most 1e6, and first_step + steps must fit in u32",
+            });
+        }
         self.scaling.validate()?;
         check_layer(layers, layer)?;
         check_geom(layers, geom)?;
@@ -315,6 +325,9 @@ mod tests {
             .is_err());
         assert!(SteadyThickening::new(1.0)
             .grow(&mut lm, 1, &g, 1, 0)
+            .is_err());
+        assert!(SteadyThickening::new(1.0)
+            .grow(&mut lm, 0, &g, u32::MAX, 0)
             .is_err());
         let small = plate(4, 8);
         assert!(SteadyThickening::new(1.0)
