@@ -9,6 +9,8 @@
 //! - [`km`]: one layer's reflectance and transmittance ([`km::Km::optics`]) and the
 //!   (associative, non-commutative) composition of layers ([`km::Optics::over`]).
 //! - [`saunderson`]: the correction for the top air/layer interface.
+//! - [`bsdf`]: the layered BSDF (`eval` / `sample` / `pdf`) with four specular-coupling models.
+//! - [`materials`]: copper and corrosion-product presets, every number with its source.
 //!
 //! ```
 //! use glam::Vec3;
@@ -25,10 +27,13 @@
 #[cfg(feature = "std")]
 extern crate std;
 
+pub mod bsdf;
 pub mod km;
+pub mod materials;
 mod math;
 pub mod saunderson;
 pub mod spectrum;
 
+pub use bsdf::{BsdfError, BsdfSample, LayeredBsdf, LayeredMaterial, SpecularCoupling, MAX_LAYERS};
 pub use km::{Km, KmError, Optics};
 pub use spectrum::Spectrum;

@@ -1,0 +1,187 @@
+//! The specular lobes as the BSDF evaluates them: a shape (GGX or Phong) times a Fresnel term.
+//!
+//! A buried interface's Fresnel term is a blend `(1 - m) F_exposed + m F_buried` of its
+//! reflectance against air and against the layer above it, with `m` the optical presence of
+//! that layer (see the module documentation of [`super`]): the blend keeps the lobe continuous
+//! as the layer above thins to nothing, and is linear, so the albedo tables blend the same way.
+
+use glam::{Vec2, Vec3};
+
+use super::fresnel;
+use super::microfacet::{ggx_eval_pdf, ggx_sample};
+use super::phong::{phong_eval_pdf, phong_sample};
+use crate::spectrum::Spectrum;
+
+/// A lobe's shape (without Fresnel).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Shape {
+    /// GGX with roughness α (already clamped to `[ALPHA_MIN, 1]`).
+    Ggx(f32),
+    /// Normalised modified Phong with this exponent.
+    Phong(f32),
+}
+
+impl Shape {
+    /// Lobe value and sampling density at `wi`; `h` is the unit half vector of `wo` and `wi`.
+    #[inline]
+    pub(crate) fn eval_pdf(self, wo: Vec3, wi: Vec3, h: Vec3) -> (f32, f32) {
+        match self {
+            Shape::Ggx(a) => ggx_eval_pdf(wo, wi, h, a),
+            Shape::Phong(e) => phong_eval_pdf(wo, wi, e),
+        }
+    }
+
+    /// A direction drawn from the lobe's sampler (possibly below the horizon).
+    #[inline]
+    pub(crate) fn sample(self, wo: Vec3, u: Vec2) -> Vec3 {
+        match self {
+            Shape::Ggx(a) => ggx_sample(wo, a, u),
+            Shape::Phong(e) => phong_sample(wo, e, u),
+        }
+    }
+}
+
+/// The Fresnel term of a lobe, possibly blended between two media above it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum LobeFresnel<S> {
+    /// Exact dielectric Fresnel with relative indices `exposed` and `buried`.
+    Dielectric {
+        /// Relative index against air.
+        exposed: f32,
+        /// Relative index against the layer above.
+        buried: f32,
+        /// Blend weight of `buried`.
+        mix: f32,
+    },
+    /// Schlick's approximation with these normal-incidence reflectances.
+    Schlick {
+        /// F0 against air.
+        exposed: f32,
+        /// F0 against the layer above.
+        buried: f32,
+        /// Blend weight of `buried`.
+        mix: f32,
+    },
+    /// A conductor, complex index relative to air and to the layer above.
+    Conductor {
+        /// Real part against air.
+        eta: S,
+        /// Imaginary part against air.
+        k: S,
+        /// Real part against the layer above.
+        eta_b: S,
+        /// Imaginary part against the layer above.
+        k_b: S,
+        /// Blend weight of the buried form.
+        mix: f32,
+    },
+}
+
+impl<S: Spectrum> LobeFresnel<S> {
+    /// The same Fresnel with blend weight `mix`.
+    #[inline]
+    pub(crate) fn with_mix(self, m: f32) -> Self {
+        match self {
+            LobeFresnel::Dielectric {
+                exposed, buried, ..
+            } => LobeFresnel::Dielectric {
+                exposed,
+                buried,
+                mix: m,
+            },
+            LobeFresnel::Schlick {
+                exposed, buried, ..
+            } => LobeFresnel::Schlick {
+                exposed,
+                buried,
+                mix: m,
+            },
+            LobeFresnel::Conductor {
+                eta, k, eta_b, k_b, ..
+            } => LobeFresnel::Conductor {
+                eta,
+                k,
+                eta_b,
+                k_b,
+                mix: m,
+            },
+        }
+    }
+
+    /// The same dielectric or Schlick term as a one-channel Fresnel (conductors give `None`).
+    pub(crate) fn to_scalar(self) -> Option<LobeFresnel<f32>> {
+        match self {
+            LobeFresnel::Dielectric {
+                exposed,
+                buried,
+                mix,
+            } => Some(LobeFresnel::Dielectric {
+                exposed,
+                buried,
+                mix,
+            }),
+            LobeFresnel::Schlick {
+                exposed,
+                buried,
+                mix,
+            } => Some(LobeFresnel::Schlick {
+                exposed,
+                buried,
+                mix,
+            }),
+            LobeFresnel::Conductor { .. } => None,
+        }
+    }
+
+    /// The Fresnel reflectance at `cos` (the cosine between `wo` and the half vector).
+    #[inline(always)]
+    pub(crate) fn eval(&self, cos: f32) -> S {
+        #[inline(always)]
+        fn blend(m: f32, a: impl Fn() -> f32, b: impl Fn() -> f32) -> f32 {
+            if m <= 0.0 {
+                a()
+            } else if m >= 1.0 {
+                b()
+            } else {
+                (1.0 - m) * a() + m * b()
+            }
+        }
+        match *self {
+            LobeFresnel::Dielectric {
+                exposed,
+                buried,
+                mix,
+            } => S::splat(blend(
+                mix,
+                || fresnel::dielectric(cos, exposed),
+                || fresnel::dielectric(cos, buried),
+            )),
+            LobeFresnel::Schlick {
+                exposed,
+                buried,
+                mix,
+            } => S::splat(blend(
+                mix,
+                || fresnel::schlick(cos, exposed),
+                || fresnel::schlick(cos, buried),
+            )),
+            LobeFresnel::Conductor {
+                eta,
+                k,
+                eta_b,
+                k_b,
+                mix,
+            } => {
+                if mix <= 0.0 {
+                    fresnel::conductor(cos, eta, k)
+                } else if mix >= 1.0 {
+                    fresnel::conductor(cos, eta_b, k_b)
+                } else {
+                    fresnel::conductor(cos, eta, k)
+                        .scale(1.0 - mix)
+                        .add(fresnel::conductor(cos, eta_b, k_b).scale(mix))
+                }
+            }
+        }
+    }
+}

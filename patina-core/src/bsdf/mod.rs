@@ -1,0 +1,1111 @@
+//! The layered patina BSDF: Kubelka-Munk layers with glossy interfaces over a diffuse or
+//! metallic substrate, in four specular-coupling models.
+//!
+//! # Structure
+//!
+//! A [`LayeredMaterial`] is the validated, reusable description: up to [`MAX_LAYERS`] layers
+//! (listed **bottom first**, layer 0 lies on the substrate), each with Kubelka-Munk
+//! coefficients and an [`Interface`] on its top surface (a GGX or Phong lobe with a dielectric
+//! or Schlick Fresnel term), over a [`Substrate`] (a diffuse albedo, or a conductor with a
+//! complex index of refraction and GGX roughness), and a [`SpecularCoupling`]. Building it
+//! tabulates the lobes' directional albedos (see `albedo.rs`), a few milliseconds of work.
+//! [`LayeredMaterial::at`] then instantiates a [`LayeredBsdf`] for one shading point from the
+//! layer thicknesses there (µm, bottom first): a few Kubelka-Munk layers and compositions, no
+//! allocation, no table building.
+//!
+//! Everything is in the local shading frame, `+z` the normal. Directions point away from the
+//! surface. Only reflection is modelled: if `wo` or `wi` is not strictly above the horizon
+//! (`z > 0`), or not finite, `eval` returns 0, `pdf` 0 and `sample` `None`.
+//!
+//! # Optical presence of a thin layer
+//!
+//! A film much thinner than a quarter wavelength has no optical interface of its own (its
+//! reflections interfere away). Each interface is therefore weighted by the layer's presence
+//! `w = 1 - exp(-d / d_q)`, `d_q = λ / (4 n)` with `λ` = 0.55 µm and `n` the layer's index.
+//! `w = 0` at `d = 0`, so a zero-thickness layer vanishes exactly, and `w` rounds to 1 in `f32`
+//! beyond about 17 `d_q` (0.8 µm for cuprite). The *top* interface is that of the topmost layer
+//! with `d > 0`; lower ones are *buried*.
+//!
+//! # Coupling models (REFERENCE.md §3)
+//!
+//! Let `T_i` be what is left of light going down to buried lobe `i` (interface `i`, or the metal)
+//! and coming back up, `f_i` that lobe, `R` the Kubelka-Munk reflectance of the stack, `π` as
+//! usual. The three historical models add the top lobe, the buried lobes and a Lambertian term:
+//!
+//! - [`SpecularCoupling::DorseyHanrahan`] (DH96): `f = f_top + Σ T'_i² f_i + R_d / π`, where
+//!   `T'_i` is the composite KM transmittance of all layers above lobe `i`.
+//! - [`SpecularCoupling::Pharr`] (Pharr 2001, `KMOverGlossy`): the same weights
+//!   (`Ks' = T'² Ks`, the composition with the top reflectance set to 0), and each buried lobe is
+//!   widened, roughness `α' = α Ks / Ks'` (Phong exponent `e' = e Ks' / Ks`).
+//! - [`SpecularCoupling::RatioSquared`] (the 2003 report): the same weights, Phong exponent
+//!   scaled by `(Ks'/Ks)²` (GGX through the equivalent exponent `2/α² - 2`).
+//!
+//! `Ks'/Ks` is spectral; the widening uses its channel mean. `R_d` is the stack's KM
+//! reflectance; for a conductor substrate the KM fold uses the metal's hemispherical albedo
+//! `Ē_m` and `R_d = R - T'_m² Ē_m`: the first-order path through the metal *is* its glossy lobe,
+//! not diffuse light (`R >= T'_m² Ē_m` always holds, so `R_d >= 0`). These three models do not
+//! conserve energy (a white substrate under a glossy top reflects `F + 1`); each interface's
+//! Fresnel is that of its own material against air, as DH96 treat it.
+//!
+//! [`SpecularCoupling::Physical`] (new here) is energy-conserving by construction:
+//!
+//! ```text
+//! f = f_t(wo, wi)                                                       top interface
+//!   + x(μo) x(μi) Σ_i T_i² f_i(wo, wi)                                  buried lobes, metal
+//!   + x(μo) x(μi) D / (π (1 - Ē_t))                                      diffuse
+//! x(μ) = 1 - E_t(μ)
+//! ```
+//!
+//! `E_t(μ)` is the top lobe's directional albedo (tabulated), `Ē_t = 2∫E_t μ dμ`. This is the
+//! coupling of Kelemen & Szirmay-Kalos 2001: the diffuse term's albedo is exactly
+//! `x(μo) D` because `∫ x(μi) cos θi dωi = π (1 - Ē_t)`, and the top lobe takes its share
+//! `E_t(μo)` off what enters. Inside, the stack is folded bottom-up (REFERENCE.md §2) with each
+//! buried interface as a partial mirror (`r_i`, `t = 1 - r_i`) and the metal as substrate, as in
+//! Weidlich & Wilkie 2007 ("Arbitrarily layered micro-facet surfaces"), who attenuate each
+//! buried layer by the round trip through those above. `T_i` is the product of the KM
+//! transmittances of the layers above lobe `i` and `1 - r` of the buried interfaces above it.
+//! Buried interfaces use Fresnel at their index relative to the layer above (blended with the
+//! exposed value by that layer's presence); the metal's complex index is divided by the
+//! index of layer 0 the same way.
+//!
+//! The energy bound. Let `c_i >= ∫ x(μi) f_i cos θi dωi` for every `μo` (a tabulated maximum),
+//! `X = Σ T_i² c_i`, fold element reflectances `r_i = max(Ē_i, c_i)` and the metal's `c_m`.
+//! Since `A over B` reflects at least `R_A + T_A² R_B`, the fold gives `R >= X`. The diffuse
+//! escape follows Saunderson (1942): of the upward flux, `1 - k2` leaves through the top and
+//! `k2` is reflected back, so `D = (1 - k2)(R - X) / (1 - k2 R)` with
+//! `k2 = 1 - (1 - Ē_t) / n²` (the reciprocity relation between the external and internal
+//! diffuse reflectance of an interface of index `n`). Then the directional albedo is at most
+//! `E_t + x(μo) (X + D) <= E_t + x(μo) = 1`, because `X + D <= 1` for `R <= 1`. With a white
+//! substrate, non-absorbing layers and no buried reflectance, `R = 1`, `X = 0`, `D = 1`, and the
+//! albedo is exactly 1 up to the accuracy of the `E_t` table (a white furnace).
+//!
+//! All four models are reciprocal: every term is a product of a reciprocal lobe and factors
+//! symmetric in `μo`, `μi`.
+//!
+//! # Sampling
+//!
+//! `sample` picks one lobe with probability proportional to an estimate of its albedo at `wo`
+//! (tabulated `E` times its weight; channel means), then samples it: GGX visible normals,
+//! Phong around the mirror direction, cosine-weighted for the diffuse term. `pdf` is the exact
+//! mixture `Σ p_k pdf_k(wi)` with the same probabilities, so it is deterministic and is the
+//! density `sample` draws from; `sample` returns `f` and `pdf` as `eval` and `pdf` would.
+//!
+//! ```
+//! use glam::{Vec2, Vec3};
+//! use patina_core::bsdf::{LayeredMaterial, SpecularCoupling};
+//! use patina_core::materials;
+//!
+//! let mat = LayeredMaterial::new(
+//!     materials::copper().substrate(),
+//!     &[materials::cuprite().layer(), materials::brochantite().layer()],
+//!     SpecularCoupling::Physical,
+//! )
+//! .unwrap();
+//! let bsdf = mat.at(&[0.8, 12.0]); // µm, bottom first
+//! let wo = Vec3::new(0.3, 0.0, 0.95).normalize();
+//! if let Some(s) = bsdf.sample(wo, 0.4, Vec2::new(0.2, 0.7)) {
+//!     assert!((s.pdf - bsdf.pdf(wo, s.wi)).abs() <= 1e-4 * s.pdf);
+//!     assert!(s.weight.max_element() < 1.0);
+//! }
+//! ```
+
+// `!(x > 0.0)` is deliberate throughout: NaN must take the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod albedo;
+mod classic;
+pub mod fresnel;
+mod lobes;
+pub mod microfacet;
+pub mod phong;
+pub mod sampling;
+
+use core::f32::consts::{FRAC_1_PI, PI};
+use core::fmt;
+use glam::{Vec2, Vec3};
+
+use crate::km::{Km, KmError, Optics};
+use crate::spectrum::Spectrum;
+use albedo::{integrate, Table};
+use lobes::{LobeFresnel, Shape};
+use microfacet::{alpha_to_phong, phong_to_alpha, ALPHA_MIN};
+use phong::PHONG_MAX;
+
+pub use classic::{ClassicLobe, ClassicShading};
+
+/// The most layers a stack can have.
+pub const MAX_LAYERS: usize = 4;
+/// Most specular lobes at one shading point: one per interface and the metal.
+const MAX_LOBES: usize = MAX_LAYERS + 1;
+/// The wavelength (µm) that sets a layer's optical presence (see the module documentation).
+pub const PRESENCE_WAVELENGTH_UM: f32 = 0.55;
+
+/// A direction drawn by [`LayeredBsdf::sample`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample<S> {
+    /// The sampled incident direction (local frame, upper hemisphere, unit length).
+    pub wi: Vec3,
+    /// `eval(wo, wi)`.
+    pub f: S,
+    /// `pdf(wo, wi)`, with respect to solid angle; always `> 0`.
+    pub pdf: f32,
+    /// `f |cos θi| / pdf`, the Monte Carlo weight.
+    pub weight: S,
+}
+
+/// How buried specular reflections are attenuated and combined with the diffuse KM term
+/// (REFERENCE.md §3; formulas in the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SpecularCoupling {
+    /// Dorsey & Hanrahan 1996: each buried highlight times the squared transmittance above it.
+    DorseyHanrahan,
+    /// Pharr 2001: as DH96, and buried lobes widened by `Ks / Ks'`.
+    Pharr,
+    /// The 2003 report: as DH96, and Phong exponents scaled by `(Ks'/Ks)²`.
+    RatioSquared,
+    /// Energy-conserving Fresnel coupling; directional albedo never exceeds 1.
+    Physical,
+}
+
+/// The shape of an interface's specular lobe.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Lobe {
+    /// GGX microfacets with roughness `alpha` in `[0, 1]` (values below 1e-3 act as 1e-3).
+    Ggx {
+        /// GGX roughness α.
+        alpha: f32,
+    },
+    /// Normalised modified Phong with `exponent` in `[0, 1e6]`.
+    Phong {
+        /// Phong exponent.
+        exponent: f32,
+    },
+}
+
+/// The Fresnel term of an interface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fresnel {
+    /// Exact dielectric Fresnel; `ior` >= 1 is the layer's index of refraction (air above).
+    Dielectric {
+        /// Index of refraction of the layer.
+        ior: f32,
+    },
+    /// Schlick's approximation from the normal-incidence reflectance `f0` in `[0, 1)`.
+    Schlick {
+        /// Reflectance at normal incidence.
+        f0: f32,
+    },
+}
+
+/// The glossy interface on top of a layer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interface {
+    /// Lobe shape.
+    pub lobe: Lobe,
+    /// Fresnel term.
+    pub fresnel: Fresnel,
+}
+
+/// One layer of a stack: its Kubelka-Munk coefficients (per µm) and its top interface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layer<S> {
+    /// Absorption and scattering per µm.
+    pub km: Km<S>,
+    /// The interface on top of the layer.
+    pub interface: Interface,
+}
+
+/// What the layers lie on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Substrate<S> {
+    /// A Lambertian reflector with this albedo (each channel in `[0, 1]`).
+    Diffuse {
+        /// Diffuse albedo.
+        albedo: S,
+    },
+    /// A conductor: complex index `eta + i k` against air, GGX roughness `alpha` in `[0, 1]`.
+    Conductor {
+        /// Real part of the index, per channel (> 0).
+        eta: S,
+        /// Extinction coefficient, per channel (>= 0).
+        k: S,
+        /// GGX roughness.
+        alpha: f32,
+    },
+}
+
+/// Why a material description was rejected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BsdfError {
+    /// More layers than [`MAX_LAYERS`].
+    TooManyLayers {
+        /// Layers given.
+        count: usize,
+    },
+    /// A layer's Kubelka-Munk coefficients were invalid.
+    Km {
+        /// Layer index, bottom first.
+        layer: usize,
+        /// What was wrong.
+        error: KmError,
+    },
+    /// A parameter was NaN, infinite or out of range.
+    Parameter {
+        /// Layer index (bottom first), or `None` for the substrate.
+        layer: Option<usize>,
+        /// Which field (`"alpha"`, `"exponent"`, `"ior"`, `"f0"`, `"albedo"`, `"eta"`, `"k"`).
+        field: &'static str,
+        /// Which channel (0 for scalars).
+        channel: usize,
+        /// The offending value.
+        value: f32,
+        /// The accepted range, in words.
+        expected: &'static str,
+    },
+}
+
+impl fmt::Display for BsdfError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            BsdfError::TooManyLayers { count } => {
+                write!(
+                    f,
+                    "{count} layers given; at most {MAX_LAYERS} are supported"
+                )
+            }
+            BsdfError::Km { layer, error } => write!(f, "layer {layer}: {error}"),
+            BsdfError::Parameter {
+                layer,
+                field,
+                channel,
+                value,
+                expected,
+            } => {
+                match layer {
+                    Some(l) => write!(f, "layer {l}")?,
+                    None => write!(f, "substrate")?,
+                }
+                write!(
+                    f,
+                    ": `{field}` channel {channel} is {value}; expected {expected}"
+                )
+            }
+        }
+    }
+}
+
+impl core::error::Error for BsdfError {}
+
+/// Per-layer data precomputed by [`LayeredMaterial::new`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LayerData<S> {
+    km: Km<S>,
+    shape: Shape,
+    /// Fresnel against air; `mix` 0.
+    fresnel: LobeFresnel<S>,
+    /// Index of refraction (from `ior`, or from `f0`).
+    ior: f32,
+    /// Quarter-wave thickness, µm.
+    d_quarter: f32,
+    e_exp: Table<f32>,
+    e_bur: Table<f32>,
+    mean_exp: f32,
+    mean_bur: f32,
+    max_exp: f32,
+    max_bur: f32,
+    /// Internal diffuse reflectance of this interface when it is the top one.
+    k2: f32,
+    /// For a top layer `t` above this one: max over μ of `E - G_t`, exposed and buried.
+    exit_max: [[f32; 2]; MAX_LAYERS],
+}
+
+/// Substrate data precomputed by [`LayeredMaterial::new`].
+// Kept by value: `no_std` without `alloc` has no box, and a material is built once.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum SubstrateData<S> {
+    Diffuse(S),
+    Conductor(MetalData<S>),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct MetalData<S> {
+    alpha: f32,
+    fresnel: LobeFresnel<S>,
+    e_mean_exp: Table<f32>,
+    e_mean_bur: Table<f32>,
+    mean_exp: S,
+    max_exp: S,
+    max_bur: S,
+    exit_max: [[S; 2]; MAX_LAYERS],
+}
+
+/// A validated layered material: layers (bottom first), substrate and coupling, with the
+/// albedo tables its BSDF needs. Build once per material; instantiate per shading point with
+/// [`LayeredMaterial::at`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayeredMaterial<S> {
+    coupling: SpecularCoupling,
+    count: usize,
+    layers: [LayerData<S>; MAX_LAYERS],
+    substrate: SubstrateData<S>,
+}
+
+fn param(
+    layer: Option<usize>,
+    field: &'static str,
+    channel: usize,
+    value: f32,
+    ok: bool,
+    expected: &'static str,
+) -> Result<(), BsdfError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(BsdfError::Parameter {
+            layer,
+            field,
+            channel,
+            value,
+            expected,
+        })
+    }
+}
+
+fn check_lobe(layer: Option<usize>, lobe: Lobe) -> Result<Shape, BsdfError> {
+    match lobe {
+        Lobe::Ggx { alpha } => {
+            param(
+                layer,
+                "alpha",
+                0,
+                alpha,
+                (0.0..=1.0).contains(&alpha),
+                "0 <= alpha <= 1",
+            )?;
+            Ok(Shape::Ggx(alpha.max(ALPHA_MIN)))
+        }
+        Lobe::Phong { exponent } => {
+            param(
+                layer,
+                "exponent",
+                0,
+                exponent,
+                (0.0..=PHONG_MAX).contains(&exponent),
+                "0 <= exponent <= 1e6",
+            )?;
+            Ok(Shape::Phong(exponent))
+        }
+    }
+}
+
+/// Relative index of a buried interface, folded to `>= 1` (see the module docs).
+fn relative(n_below: f32, n_above: f32) -> f32 {
+    let r = n_below / n_above;
+    if r < 1.0 {
+        1.0 / r
+    } else {
+        r
+    }
+}
+
+impl<S: Spectrum> LayeredMaterial<S> {
+    /// Validates the description and tabulates the lobes' albedos.
+    ///
+    /// `layers` are listed bottom first. Errors name the layer (or substrate), the field, the
+    /// channel and the value.
+    pub fn new(
+        substrate: Substrate<S>,
+        layers: &[Layer<S>],
+        coupling: SpecularCoupling,
+    ) -> Result<Self, BsdfError> {
+        if layers.len() > MAX_LAYERS {
+            return Err(BsdfError::TooManyLayers {
+                count: layers.len(),
+            });
+        }
+        let count = layers.len();
+        let physical = coupling == SpecularCoupling::Physical;
+        let mut shapes = [Shape::Ggx(1.0); MAX_LAYERS];
+        let mut iors = [1.0f32; MAX_LAYERS];
+        let mut exposed = [LobeFresnel::Schlick {
+            exposed: 0.0,
+            buried: 0.0,
+            mix: 0.0,
+        }; MAX_LAYERS];
+        for (i, l) in layers.iter().enumerate() {
+            Km::new(l.km.k, l.km.s).map_err(|error| BsdfError::Km { layer: i, error })?;
+            shapes[i] = check_lobe(Some(i), l.interface.lobe)?;
+            let (ior, fr) = match l.interface.fresnel {
+                Fresnel::Dielectric { ior } => {
+                    param(
+                        Some(i),
+                        "ior",
+                        0,
+                        ior,
+                        (1.0..=100.0).contains(&ior),
+                        "1 <= ior <= 100",
+                    )?;
+                    (
+                        ior,
+                        LobeFresnel::Dielectric {
+                            exposed: ior,
+                            buried: ior,
+                            mix: 0.0,
+                        },
+                    )
+                }
+                Fresnel::Schlick { f0 } => {
+                    param(
+                        Some(i),
+                        "f0",
+                        0,
+                        f0,
+                        (0.0..1.0).contains(&f0),
+                        "0 <= f0 < 1",
+                    )?;
+                    (
+                        fresnel::f0_to_ior(f0),
+                        LobeFresnel::Schlick {
+                            exposed: f0,
+                            buried: f0,
+                            mix: 0.0,
+                        },
+                    )
+                }
+            };
+            iors[i] = ior;
+            exposed[i] = fr;
+        }
+        // Buried forms: relative to the layer above (Physical only; the classical models keep
+        // each interface against air).
+        let mut buried = exposed;
+        if physical {
+            for i in 0..count.saturating_sub(1) {
+                let rel = relative(iors[i], iors[i + 1]);
+                buried[i] = match exposed[i] {
+                    LobeFresnel::Dielectric { exposed, .. } => LobeFresnel::Dielectric {
+                        exposed,
+                        buried: rel,
+                        mix: 0.0,
+                    },
+                    LobeFresnel::Schlick { exposed, .. } => LobeFresnel::Schlick {
+                        exposed,
+                        buried: fresnel::ior_to_f0(rel),
+                        mix: 0.0,
+                    },
+                    c => c,
+                };
+            }
+        }
+        let substrate_checked = match substrate {
+            Substrate::Diffuse { albedo } => {
+                for c in 0..S::CHANNELS {
+                    let v = albedo.channel(c);
+                    param(
+                        None,
+                        "albedo",
+                        c,
+                        v,
+                        (0.0..=1.0).contains(&v),
+                        "0 <= albedo <= 1",
+                    )?;
+                }
+                None
+            }
+            Substrate::Conductor { eta, k, alpha } => {
+                for c in 0..S::CHANNELS {
+                    let (n, kk) = (eta.channel(c), k.channel(c));
+                    param(
+                        None,
+                        "eta",
+                        c,
+                        n,
+                        n.is_finite() && n > 0.0 && n <= 100.0,
+                        "0 < eta <= 100",
+                    )?;
+                    param(
+                        None,
+                        "k",
+                        c,
+                        kk,
+                        kk.is_finite() && (0.0..=100.0).contains(&kk),
+                        "0 <= k <= 100",
+                    )?;
+                }
+                let Shape::Ggx(a) = check_lobe(None, Lobe::Ggx { alpha })? else {
+                    unreachable!("check_lobe returns the shape it is given")
+                };
+                Some((eta, k, a))
+            }
+        };
+
+        // Albedo tables, top layer first so that every layer's exposed table exists before the
+        // layers below it need it as an exit weight.
+        let mut data: [LayerData<S>; MAX_LAYERS] = core::array::from_fn(|i| LayerData {
+            km: Km::new_unchecked(S::zero(), S::zero()),
+            shape: shapes[i],
+            fresnel: exposed[i],
+            ior: iors[i],
+            d_quarter: PRESENCE_WAVELENGTH_UM / (4.0 * iors[i]),
+            e_exp: Table::zero(),
+            e_bur: Table::zero(),
+            mean_exp: 0.0,
+            mean_bur: 0.0,
+            max_exp: 0.0,
+            max_bur: 0.0,
+            k2: 0.0,
+            exit_max: [[0.0; 2]; MAX_LAYERS],
+        });
+        for j in (0..count).rev() {
+            data[j].km = layers[j].km;
+            let above: [&Table<f32>; MAX_LAYERS] =
+                core::array::from_fn(|t| &data[t.max(j + 1).min(count - 1)].e_exp);
+            let weights = if physical {
+                &above[j + 1..count]
+            } else {
+                &above[..0]
+            };
+            let scalar = |f: LobeFresnel<S>| {
+                f.to_scalar()
+                    .expect("layer interfaces are dielectric or Schlick")
+            };
+            let (e_exp, g_exp) = integrate(shapes[j], &scalar(exposed[j]), weights);
+            let (e_bur, g_bur) = if physical && j + 1 < count {
+                integrate(shapes[j], &scalar(buried[j].with_mix(1.0)), weights)
+            } else {
+                (e_exp, g_exp)
+            };
+            let mut exit_max = [[0.0f32; 2]; MAX_LAYERS];
+            #[allow(clippy::needless_range_loop)] // t indexes two arrays with an offset
+            for t in j + 1..count {
+                let g = t - (j + 1);
+                exit_max[t] = [e_exp.max_diff(&g_exp[g]), e_bur.max_diff(&g_bur[g])];
+            }
+            let d = &mut data[j];
+            // `buried[j]` carries both forms (it equals `exposed[j]` where nothing is buried).
+            d.fresnel = buried[j];
+            d.e_exp = e_exp;
+            d.e_bur = e_bur;
+            d.mean_exp = e_exp.cos_mean();
+            d.mean_bur = e_bur.cos_mean();
+            d.max_exp = e_exp.max();
+            d.max_bur = e_bur.max();
+            d.k2 = (1.0 - (1.0 - d.mean_exp) / (d.ior * d.ior)).clamp(0.0, 0.999);
+            d.exit_max = exit_max;
+        }
+
+        let substrate = match substrate_checked {
+            None => match substrate {
+                Substrate::Diffuse { albedo } => SubstrateData::Diffuse(albedo),
+                Substrate::Conductor { .. } => unreachable!("conductors were checked above"),
+            },
+            Some((eta, k, alpha)) => {
+                let n0 = if physical && count > 0 { iors[0] } else { 1.0 };
+                let fr = LobeFresnel::Conductor {
+                    eta,
+                    k,
+                    eta_b: eta.scale(1.0 / n0),
+                    k_b: k.scale(1.0 / n0),
+                    mix: 0.0,
+                };
+                let shape = Shape::Ggx(alpha);
+                let above: [&Table<f32>; MAX_LAYERS] =
+                    core::array::from_fn(|t| &data[t.min(count.max(1) - 1)].e_exp);
+                let weights = if physical {
+                    &above[..count]
+                } else {
+                    &above[..0]
+                };
+                let (e_exp, g_exp) = integrate(shape, &fr, weights);
+                let (e_bur, g_bur) = if physical && count > 0 {
+                    integrate(shape, &fr.with_mix(1.0), weights)
+                } else {
+                    (e_exp, g_exp)
+                };
+                let mut exit_max = [[S::zero(); 2]; MAX_LAYERS];
+                for t in 0..count {
+                    exit_max[t] = [e_exp.max_diff(&g_exp[t]), e_bur.max_diff(&g_bur[t])];
+                }
+                SubstrateData::Conductor(MetalData {
+                    alpha,
+                    fresnel: fr,
+                    e_mean_exp: e_exp.channel_mean(),
+                    e_mean_bur: e_bur.channel_mean(),
+                    mean_exp: e_exp.cos_mean(),
+                    max_exp: e_exp.max(),
+                    max_bur: e_bur.max(),
+                    exit_max,
+                })
+            }
+        };
+        Ok(LayeredMaterial {
+            coupling,
+            count,
+            layers: data,
+            substrate,
+        })
+    }
+
+    /// Number of layers.
+    #[inline]
+    #[must_use]
+    pub fn layer_count(&self) -> usize {
+        self.count
+    }
+
+    /// The coupling model.
+    #[inline]
+    #[must_use]
+    pub fn coupling(&self) -> SpecularCoupling {
+        self.coupling
+    }
+
+    /// The BSDF at one shading point, from each layer's thickness in µm, **bottom first**.
+    ///
+    /// Cheap (a few KM layers, no allocation, no tables). Missing entries count as 0, extra
+    /// entries are ignored, and NaN, negative or infinite thicknesses are treated as 0
+    /// (map data may contain them; the renderer should not crash on it).
+    #[must_use]
+    pub fn at(&self, thickness: &[f32]) -> LayeredBsdf<'_, S> {
+        let mut d = [0.0f32; MAX_LAYERS];
+        let mut top = None;
+        #[allow(clippy::needless_range_loop)] // i indexes `thickness` (maybe shorter) and `d`
+        for i in 0..self.count {
+            let v = thickness.get(i).copied().unwrap_or(0.0);
+            d[i] = if v.is_finite() && v > 0.0 { v } else { 0.0 };
+            if d[i] > 0.0 {
+                top = Some(i);
+            }
+        }
+        let mut bsdf = LayeredBsdf {
+            material: self,
+            lobes: [ActiveLobe {
+                shape: Shape::Ggx(1.0),
+                fresnel: LobeFresnel::Schlick {
+                    exposed: 0.0,
+                    buried: 0.0,
+                    mix: 0.0,
+                },
+                weight: S::zero(),
+                weight_mean: 0.0,
+                coupled: false,
+                albedo: AlbedoRef::Layer(0, 0.0),
+            }; MAX_LOBES],
+            count: 0,
+            diffuse: S::zero(),
+            diffuse_norm: PI,
+            exit_w: 0.0,
+            exit_layer: 0,
+        };
+        match top {
+            None => bsdf.bare_substrate(),
+            Some(t) => {
+                let mut w = [0.0f32; MAX_LAYERS];
+                let mut optics = [Optics::<S>::clear(); MAX_LAYERS];
+                for i in 0..=t {
+                    let l = &self.layers[i];
+                    w[i] = -libm::expm1f(-d[i] / l.d_quarter);
+                    optics[i] = l.km.optics(d[i]);
+                }
+                if self.coupling == SpecularCoupling::Physical {
+                    bsdf.physical(t, &w, &optics);
+                } else {
+                    bsdf.classical(t, &w, &optics);
+                }
+            }
+        }
+        bsdf
+    }
+}
+
+/// Where a lobe's albedo estimate comes from: layer `i`'s tables or the metal's, blended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum AlbedoRef {
+    Layer(usize, f32),
+    Metal(f32),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ActiveLobe<S> {
+    shape: Shape,
+    fresnel: LobeFresnel<S>,
+    weight: S,
+    weight_mean: f32,
+    /// Multiplied by the top interface's transmission factors `x(μo) x(μi)` (Physical).
+    coupled: bool,
+    albedo: AlbedoRef,
+}
+
+/// The BSDF at one shading point. See the [module documentation](self).
+#[derive(Clone, Copy, Debug)]
+pub struct LayeredBsdf<'a, S> {
+    material: &'a LayeredMaterial<S>,
+    lobes: [ActiveLobe<S>; MAX_LOBES],
+    count: usize,
+    /// Diffuse coefficient: `f_d = x(μo) x(μi) diffuse`.
+    diffuse: S,
+    /// `∫ x(μi) cos θi dωi`: `π (1 - Ē_t)` (Physical) or `π`.
+    diffuse_norm: f32,
+    /// Presence of the top interface in `x(μ) = 1 - exit_w E_t(μ)`; 0 outside Physical.
+    exit_w: f32,
+    exit_layer: usize,
+}
+
+#[inline]
+fn bilinear<T: Spectrum>(a: T, b: T, c: T, d: T, wa: f32, wt: f32) -> T {
+    a.scale((1.0 - wa) * (1.0 - wt))
+        .add(b.scale(wa * (1.0 - wt)))
+        .add(c.scale((1.0 - wa) * wt))
+        .add(d.scale(wa * wt))
+}
+
+impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
+    fn push(&mut self, lobe: ActiveLobe<S>) {
+        if lobe.weight_mean > 0.0 && self.count < MAX_LOBES {
+            self.lobes[self.count] = lobe;
+            self.count += 1;
+        }
+    }
+
+    fn metal_lobe(
+        &self,
+        m: &MetalData<S>,
+        weight: S,
+        mix: f32,
+        alpha: f32,
+        coupled: bool,
+    ) -> ActiveLobe<S> {
+        ActiveLobe {
+            shape: Shape::Ggx(alpha),
+            fresnel: m.fresnel.with_mix(mix),
+            weight,
+            weight_mean: weight.mean(),
+            coupled,
+            albedo: AlbedoRef::Metal(mix),
+        }
+    }
+
+    /// No layer present: the substrate alone, identical for every coupling model.
+    fn bare_substrate(&mut self) {
+        match &self.material.substrate {
+            SubstrateData::Diffuse(albedo) => self.diffuse = albedo.scale(FRAC_1_PI),
+            SubstrateData::Conductor(m) => {
+                let lobe = self.metal_lobe(m, S::splat(1.0), 0.0, m.alpha, false);
+                self.push(lobe);
+            }
+        }
+    }
+
+    fn top_lobe(&mut self, t: usize, wt: f32) {
+        let l = &self.material.layers[t];
+        self.push(ActiveLobe {
+            shape: l.shape,
+            fresnel: l.fresnel.with_mix(0.0),
+            weight: S::splat(wt),
+            weight_mean: wt,
+            coupled: false,
+            albedo: AlbedoRef::Layer(t, 0.0),
+        });
+    }
+
+    fn physical(&mut self, t: usize, w: &[f32; MAX_LAYERS], optics: &[Optics<S>; MAX_LAYERS]) {
+        let mat = self.material;
+        let wt = w[t];
+        self.top_lobe(t, wt);
+        self.exit_w = wt;
+        self.exit_layer = t;
+        let top = &mat.layers[t];
+        let e_bar = wt * top.mean_exp;
+        let k2 = wt * top.k2;
+
+        let mut p = optics[t].t; // round-trip survivor, one way
+        let mut x = S::zero();
+        let mut r_elem = [0.0f32; MAX_LAYERS];
+        for j in (0..t).rev() {
+            let (wa, wj) = (w[j + 1], w[j]);
+            if wj > 0.0 {
+                let l = &mat.layers[j];
+                let [c_e, c_b] = l.exit_max[t];
+                let c = wj * bilinear(l.max_exp, l.max_bur, c_e, c_b, wa, wt).max(0.0);
+                let r = (wj * ((1.0 - wa) * l.mean_exp + wa * l.mean_bur))
+                    .max(c)
+                    .min(1.0);
+                let p2 = p.mul(p);
+                self.push(ActiveLobe {
+                    shape: l.shape,
+                    fresnel: l.fresnel.with_mix(wa),
+                    weight: p2.scale(wj),
+                    weight_mean: p2.mean() * wj,
+                    coupled: true,
+                    albedo: AlbedoRef::Layer(j, wa),
+                });
+                x = x.add(p2.scale(c));
+                p = p.scale(1.0 - r);
+                r_elem[j] = r;
+            }
+            p = p.mul(optics[j].t);
+        }
+        let sub_r = match &mat.substrate {
+            SubstrateData::Diffuse(albedo) => *albedo,
+            SubstrateData::Conductor(m) => {
+                let wa = w[0];
+                let [c_e, c_b] = m.exit_max[t];
+                let c = bilinear(m.max_exp, m.max_bur, c_e, c_b, wa, wt).map(|v| v.clamp(0.0, 1.0));
+                let p2 = p.mul(p);
+                let lobe = self.metal_lobe(m, p2, wa, m.alpha, true);
+                self.push(lobe);
+                x = x.add(p2.mul(c));
+                c
+            }
+        };
+        let mut acc = Optics::opaque(sub_r);
+        for i in 0..=t {
+            acc = optics[i].over(acc);
+            if i < t && r_elem[i] > 0.0 {
+                let r = S::splat(r_elem[i]);
+                acc = Optics {
+                    r,
+                    r_below: r,
+                    t: S::splat(1.0 - r_elem[i]),
+                }
+                .over(acc);
+            }
+        }
+        let big_r = acc.r;
+        let rd = big_r.sub(x).map(|v| v.max(0.0));
+        let d = rd.scale(1.0 - k2).div(big_r.scale(-k2).add(S::splat(1.0)));
+        self.diffuse_norm = PI * (1.0 - e_bar);
+        self.diffuse = d.scale(1.0 / self.diffuse_norm);
+    }
+
+    fn classical(&mut self, t: usize, w: &[f32; MAX_LAYERS], optics: &[Optics<S>; MAX_LAYERS]) {
+        let mat = self.material;
+        let coupling = mat.coupling;
+        self.top_lobe(t, w[t]);
+        let adjust = |shape: Shape, ratio: f32| -> Shape {
+            match (coupling, shape) {
+                (SpecularCoupling::Pharr, Shape::Ggx(a)) => {
+                    Shape::Ggx((a / ratio).clamp(ALPHA_MIN, 1.0))
+                }
+                (SpecularCoupling::Pharr, Shape::Phong(e)) => Shape::Phong(e * ratio),
+                (SpecularCoupling::RatioSquared, Shape::Ggx(a)) => {
+                    Shape::Ggx(phong_to_alpha(alpha_to_phong(a) * ratio * ratio))
+                }
+                (SpecularCoupling::RatioSquared, Shape::Phong(e)) => {
+                    Shape::Phong(e * ratio * ratio)
+                }
+                (_, s) => s,
+            }
+        };
+        let mut above = optics[t];
+        for j in (0..t).rev() {
+            if w[j] > 0.0 {
+                let l = &mat.layers[j];
+                let t2 = above.t.mul(above.t);
+                let ratio = t2.mean();
+                if ratio > 1e-12 {
+                    self.push(ActiveLobe {
+                        shape: adjust(l.shape, ratio),
+                        fresnel: l.fresnel.with_mix(0.0),
+                        weight: t2.scale(w[j]),
+                        weight_mean: ratio * w[j],
+                        coupled: false,
+                        albedo: AlbedoRef::Layer(j, 0.0),
+                    });
+                }
+            }
+            above = above.over(optics[j]);
+        }
+        let (sub_r, first_order) = match &mat.substrate {
+            SubstrateData::Diffuse(albedo) => (*albedo, S::zero()),
+            SubstrateData::Conductor(m) => {
+                let t2 = above.t.mul(above.t);
+                let ratio = t2.mean();
+                if ratio > 1e-12 {
+                    let Shape::Ggx(a) = adjust(Shape::Ggx(m.alpha), ratio) else {
+                        unreachable!("adjust keeps the lobe kind")
+                    };
+                    let lobe = self.metal_lobe(m, t2, 0.0, a, false);
+                    self.push(lobe);
+                }
+                (m.mean_exp, t2.mul(m.mean_exp))
+            }
+        };
+        let r = Optics::stack(Optics::opaque(sub_r), optics[..=t].iter().copied()).r;
+        self.diffuse = r.sub(first_order).map(|v| v.max(0.0)).scale(FRAC_1_PI);
+        self.diffuse_norm = PI;
+    }
+
+    /// `x(μ) = 1 - w E_t(μ)`: the top interface's transmission factor (1 outside Physical).
+    #[inline]
+    fn exit(&self, mu: f32) -> f32 {
+        if self.exit_w > 0.0 {
+            1.0 - self.exit_w * self.material.layers[self.exit_layer].e_exp.lookup(mu)
+        } else {
+            1.0
+        }
+    }
+
+    /// Lobe-selection probabilities at `wo` (specular lobes, then diffuse), unnormalised, and
+    /// their sum.
+    #[inline]
+    fn selection(&self, wo: Vec3, xo: f32) -> ([f32; MAX_LOBES + 1], f32) {
+        let mat = self.material;
+        let mut p = [0.0f32; MAX_LOBES + 1];
+        let mut total = 0.0;
+        for (k, l) in self.lobes[..self.count].iter().enumerate() {
+            let e = match l.albedo {
+                AlbedoRef::Layer(i, m) => {
+                    let d = &mat.layers[i];
+                    let a = d.e_exp.lookup(wo.z);
+                    if m > 0.0 {
+                        a + m * (d.e_bur.lookup(wo.z) - a)
+                    } else {
+                        a
+                    }
+                }
+                AlbedoRef::Metal(m) => match &mat.substrate {
+                    SubstrateData::Conductor(md) => {
+                        let a = md.e_mean_exp.lookup(wo.z);
+                        if m > 0.0 {
+                            a + m * (md.e_mean_bur.lookup(wo.z) - a)
+                        } else {
+                            a
+                        }
+                    }
+                    SubstrateData::Diffuse(_) => 0.0,
+                },
+            };
+            // A small floor keeps every active lobe sampleable even where its table is ~0.
+            let v = l.weight_mean * (e.max(0.0) + 1e-4) * if l.coupled { xo } else { 1.0 };
+            p[k] = v;
+            total += v;
+        }
+        let vd = xo * self.diffuse.mean() * self.diffuse_norm;
+        p[MAX_LOBES] = vd;
+        (p, total + vd)
+    }
+
+    /// The value and/or density at `wi`, sharing the work; `probs` from [`Self::selection`].
+    #[inline(always)]
+    fn evaluate<const F: bool, const P: bool>(
+        &self,
+        wo: Vec3,
+        wi: Vec3,
+        xo: f32,
+        probs: &([f32; MAX_LOBES + 1], f32),
+    ) -> (S, f32) {
+        let h = (wo + wi).normalize_or(Vec3::Z);
+        let cos_d = wo.dot(h);
+        let xi = if F { self.exit(wi.z) } else { 1.0 };
+        let mut f = S::zero();
+        let mut pdf = 0.0f32;
+        for (k, l) in self.lobes[..self.count].iter().enumerate() {
+            let (v, pk) = l.shape.eval_pdf(wo, wi, h);
+            if F {
+                let c = if l.coupled { xo * xi } else { 1.0 };
+                f = f.add(l.weight.mul(l.fresnel.eval(cos_d)).scale(v * c));
+            }
+            if P {
+                pdf += probs.0[k] * pk;
+            }
+        }
+        if F {
+            f = f.add(self.diffuse.scale(xo * xi));
+        }
+        if P {
+            pdf += probs.0[MAX_LOBES] * wi.z * FRAC_1_PI;
+            pdf /= probs.1;
+        }
+        (f, pdf)
+    }
+
+    /// The BSDF value `f(wo, wi)` (no cosine factor). 0 unless both directions are strictly
+    /// above the horizon and finite.
+    #[inline]
+    #[must_use]
+    pub fn eval(&self, wo: Vec3, wi: Vec3) -> S {
+        if !valid(wo) || !valid(wi) {
+            return S::zero();
+        }
+        let xo = self.exit(wo.z);
+        self.evaluate::<true, false>(wo, wi, xo, &([0.0; MAX_LOBES + 1], 1.0))
+            .0
+    }
+
+    /// The density (per solid angle) with which [`Self::sample`] draws `wi` given `wo`.
+    /// 0 unless both directions are strictly above the horizon and finite.
+    #[inline]
+    #[must_use]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if !valid(wo) || !valid(wi) {
+            return 0.0;
+        }
+        let xo = self.exit(wo.z);
+        let probs = self.selection(wo, xo);
+        if !(probs.1 > 0.0) {
+            return 0.0;
+        }
+        self.evaluate::<false, true>(wo, wi, xo, &probs).1
+    }
+
+    /// Draws `wi` for `wo`: `u_lobe` in `[0, 1)` picks the lobe, `u` in `[0, 1)²` the direction.
+    ///
+    /// `None` when `wo` is not strictly above the horizon (or not finite), when the BSDF is
+    /// black, or when the drawn direction falls below the horizon (that probability mass is
+    /// simply missing from `pdf`).
+    #[inline]
+    #[must_use]
+    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample<S>> {
+        if !valid(wo) {
+            return None;
+        }
+        let xo = self.exit(wo.z);
+        let probs = self.selection(wo, xo);
+        if !(probs.1 > 0.0) {
+            return None;
+        }
+        let target = u_lobe.clamp(0.0, 1.0) * probs.1;
+        let mut acc = 0.0;
+        let mut chosen = MAX_LOBES; // diffuse unless a specular lobe's bin holds the target
+        for k in 0..self.count {
+            acc += probs.0[k];
+            if target < acc {
+                chosen = k;
+                break;
+            }
+        }
+        let wi = if chosen < MAX_LOBES {
+            self.lobes[chosen].shape.sample(wo, u)
+        } else {
+            sampling::cosine_hemisphere(u)
+        };
+        if !valid(wi) {
+            return None;
+        }
+        let (f, pdf) = self.evaluate::<true, true>(wo, wi, xo, &probs);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            f,
+            pdf,
+            weight: f.scale(wi.z / pdf),
+        })
+    }
+
+    /// The number of active specular lobes at this point (top interface first).
+    #[inline]
+    #[must_use]
+    pub fn specular_lobe_count(&self) -> usize {
+        self.count
+    }
+}
+
+/// Strictly above the horizon and finite.
+#[inline(always)]
+fn valid(w: Vec3) -> bool {
+    w.z > 0.0 && w.is_finite()
+}

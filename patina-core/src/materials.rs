@@ -1,0 +1,370 @@
+//! Material presets for copper and its corrosion products, linear RGB, thickness in µm.
+//!
+//! Every number names its source or derivation. "Derived" values were computed from the cited
+//! data (the script-free derivations are given inline); "stand-in" values fill gaps that the
+//! literature leaves open (REFERENCE.md §4: no published Kubelka-Munk tables exist for the green
+//! minerals) and are chosen to meet the appearance thresholds of Leygraf et al. (Corrosion
+//! Science 157, 2019): cuprite's brown-black is reached at 0.8 ± 0.2 µm, and 12 ± 2 µm of
+//! green hides the cuprite. The tests below check both thresholds.
+//!
+//! Green-mineral fits follow REFERENCE.md §4: `R_inf` from a target colour (sRGB decoded to
+//! linear with the standard sRGB transfer function), then per channel the scattering `S` for
+//! which 10 µm (the low end of 12 ± 2 µm) over black reaches 98% of `R_inf`, and
+//! `K = S (1 - R_inf)² / (2 R_inf)`. Values are rounded to four significant digits.
+//! Indices of refraction of the minerals are the middle principal index `n_β` from the Handbook
+//! of Mineralogy (Anthony et al., Mineralogical Society of America); interface roughness is an
+//! appearance choice (crystalline crusts are rough, the oxide film follows the metal).
+
+use glam::Vec3;
+
+use crate::bsdf::{Fresnel, Interface, Layer, Lobe, Substrate};
+use crate::km::Km;
+
+/// A conductor substrate preset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConductorPreset {
+    /// Preset name.
+    pub name: &'static str,
+    /// Real part of the complex index of refraction, RGB.
+    pub eta: Vec3,
+    /// Extinction coefficient, RGB.
+    pub k: Vec3,
+    /// GGX roughness.
+    pub alpha: f32,
+}
+
+impl ConductorPreset {
+    /// As a BSDF substrate.
+    #[must_use]
+    pub fn substrate(&self) -> Substrate<Vec3> {
+        Substrate::Conductor {
+            eta: self.eta,
+            k: self.k,
+            alpha: self.alpha,
+        }
+    }
+}
+
+/// A layer preset: Kubelka-Munk coefficients (per µm) and the interface on top of the layer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayerPreset {
+    /// Preset name.
+    pub name: &'static str,
+    /// Absorption and scattering per µm, RGB.
+    pub km: Km<Vec3>,
+    /// The layer's top interface.
+    pub interface: Interface,
+}
+
+impl LayerPreset {
+    /// As a BSDF layer.
+    #[must_use]
+    pub fn layer(&self) -> Layer<Vec3> {
+        Layer {
+            km: self.km,
+            interface: self.interface,
+        }
+    }
+}
+
+/// Any preset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Preset {
+    /// A metal substrate.
+    Conductor(ConductorPreset),
+    /// A corrosion layer.
+    Layer(LayerPreset),
+}
+
+/// Every preset name [`by_name`] knows.
+pub const NAMES: [&str; 6] = [
+    "copper",
+    "cuprite",
+    "brochantite",
+    "antlerite",
+    "atacamite",
+    "black_crust",
+];
+
+/// Copper metal.
+///
+/// - `eta = (0.2004, 0.9240, 1.1022)`, `k = (3.9129, 2.4528, 2.1422)`: Palik's copper data
+///   integrated to RGB, as tabulated by the Tungsten renderer (REFERENCE.md §4); normal-incidence
+///   reflectance (0.952, 0.620, 0.511).
+/// - `alpha = 0.15`: stand-in for a clean but not mirror-polished statue surface.
+#[must_use]
+pub fn copper() -> ConductorPreset {
+    ConductorPreset {
+        name: "copper",
+        eta: Vec3::new(0.2004, 0.9240, 1.1022),
+        k: Vec3::new(3.9129, 2.4528, 2.1422),
+        alpha: 0.15,
+    }
+}
+
+/// Cuprite, Cu₂O: the brown-red to brown-black first layer, next to the metal.
+///
+/// - `K = (4.4, 8.9, 34)` per µm: derived (REFERENCE.md §4) from the extinction coefficient
+///   `k = (0.113, 0.195, 0.600)` (Tungsten's table), `α = 4πk/λ` at 650/550/450 nm =
+///   (2.19, 4.45, 16.8) per µm, and `K ≈ 2α` for diffuse flux.
+/// - `S = 0.5` per µm: stand-in in the 0.1-1 range of a compact oxide (S is not fixed by the
+///   index; it comes from grain and voids).
+/// - Dielectric Fresnel with `n = 2.95`, the green-channel index of the same table (F0 = 0.244,
+///   inside the 0.24-0.31 of REFERENCE.md §3).
+/// - GGX `alpha = 0.2`: stand-in; the thin film follows the metal's own roughness.
+#[must_use]
+pub fn cuprite() -> LayerPreset {
+    LayerPreset {
+        name: "cuprite",
+        km: Km::new_unchecked(Vec3::new(4.4, 8.9, 34.0), Vec3::splat(0.5)),
+        interface: Interface {
+            lobe: Lobe::Ggx { alpha: 0.2 },
+            fresnel: Fresnel::Dielectric { ior: 2.95 },
+        },
+    }
+}
+
+/// Brochantite, Cu₄SO₄(OH)₆: the green of urban and rural patina.
+///
+/// - `R_inf` = linear (0.02721, 0.2140, 0.1473) = sRGB (0.18, 0.50, 0.42), the verdigris-like
+///   stand-in of REFERENCE.md §4.
+/// - Fit as in the module docs: `S = (0.01065, 0.08672, 0.05859)`,
+///   `K = (0.1852, 0.1251, 0.1446)` per µm.
+/// - `n = 1.771` (n_β, Handbook of Mineralogy; F0 = 0.077).
+/// - GGX `alpha = 0.35`: stand-in for a crystalline crust.
+#[must_use]
+pub fn brochantite() -> LayerPreset {
+    LayerPreset {
+        name: "brochantite",
+        km: Km::new_unchecked(
+            Vec3::new(0.1852, 0.1251, 0.1446),
+            Vec3::new(0.01065, 0.08672, 0.05859),
+        ),
+        interface: Interface {
+            lobe: Lobe::Ggx { alpha: 0.35 },
+            fresnel: Fresnel::Dielectric { ior: 1.771 },
+        },
+    }
+}
+
+/// Antlerite, Cu₃SO₄(OH)₄: green on acidic, sulfur-rich sites; soluble in acid rain.
+///
+/// - `R_inf` = linear (0.03310, 0.1706, 0.07324) = sRGB (0.20, 0.45, 0.30): stand-in, a
+///   darker, yellower green than brochantite (the Handbook describes antlerite as emerald- to
+///   blackish-green).
+/// - Fit: `S = (0.01296, 0.06825, 0.02877)`, `K = (0.183, 0.1376, 0.1687)` per µm.
+/// - `n = 1.738` (n_β, Handbook of Mineralogy).
+/// - GGX `alpha = 0.35`: stand-in.
+#[must_use]
+pub fn antlerite() -> LayerPreset {
+    LayerPreset {
+        name: "antlerite",
+        km: Km::new_unchecked(
+            Vec3::new(0.183, 0.1376, 0.1687),
+            Vec3::new(0.01296, 0.06825, 0.02877),
+        ),
+        interface: Interface {
+            lobe: Lobe::Ggx { alpha: 0.35 },
+            fresnel: Fresnel::Dielectric { ior: 1.738 },
+        },
+    }
+}
+
+/// Atacamite, Cu₂Cl(OH)₃: the green of chloride (marine) sites.
+///
+/// - `R_inf` = linear (0.01961, 0.2330, 0.1706) = sRGB (0.15, 0.52, 0.45): stand-in, a more
+///   saturated, bluer green than brochantite (the Handbook: bright to dark emerald-green).
+/// - Fit: `S = (0.007672, 0.09505, 0.06825)`, `K = (0.1881, 0.12, 0.1376)` per µm.
+/// - `n = 1.861` (n_β, Handbook of Mineralogy).
+/// - GGX `alpha = 0.35`: stand-in.
+#[must_use]
+pub fn atacamite() -> LayerPreset {
+    LayerPreset {
+        name: "atacamite",
+        km: Km::new_unchecked(
+            Vec3::new(0.1881, 0.12, 0.1376),
+            Vec3::new(0.007672, 0.09505, 0.06825),
+        ),
+        interface: Interface {
+            lobe: Lobe::Ggx { alpha: 0.35 },
+            fresnel: Fresnel::Dielectric { ior: 1.861 },
+        },
+    }
+}
+
+/// A dark crust of copper sulfides and soot, as it forms on sheltered, unwashed areas
+/// (REFERENCE.md §5).
+///
+/// - `R_inf` = (0.03, 0.03, 0.028) linear: stand-in for a near-black, faintly warm crust.
+/// - Fit as the greens but reaching 98% over black at 3 µm (a fine-grained, strongly absorbing
+///   deposit hides what is below quickly): `S = (0.03915, 0.03915, 0.03653)`,
+///   `K = (0.6139, 0.6139, 0.6164)` per µm.
+/// - `n = 1.8`: stand-in between soot-bearing crusts (~1.7) and copper sulfides (> 2).
+/// - GGX `alpha = 0.6`: a matte deposit.
+#[must_use]
+pub fn black_crust() -> LayerPreset {
+    LayerPreset {
+        name: "black_crust",
+        km: Km::new_unchecked(
+            Vec3::new(0.6139, 0.6139, 0.6164),
+            Vec3::new(0.03915, 0.03915, 0.03653),
+        ),
+        interface: Interface {
+            lobe: Lobe::Ggx { alpha: 0.6 },
+            fresnel: Fresnel::Dielectric { ior: 1.8 },
+        },
+    }
+}
+
+/// The preset with this name (see [`NAMES`]), or `None`.
+#[must_use]
+pub fn by_name(name: &str) -> Option<Preset> {
+    Some(match name {
+        "copper" => Preset::Conductor(copper()),
+        "cuprite" => Preset::Layer(cuprite()),
+        "brochantite" => Preset::Layer(brochantite()),
+        "antlerite" => Preset::Layer(antlerite()),
+        "atacamite" => Preset::Layer(atacamite()),
+        "black_crust" => Preset::Layer(black_crust()),
+        _ => return None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::fresnel;
+    use crate::km::Optics;
+
+    /// Hemispherical (cosine-weighted) reflectance of smooth copper, `2 ∫ F(μ) μ dμ`: the
+    /// reflectance the metal presents to diffuse light from the oxide above it.
+    fn copper_diffuse_reflectance() -> Vec3 {
+        let c = copper();
+        let n = 4000;
+        let mut acc = Vec3::ZERO;
+        for i in 0..n {
+            let mu = (i as f32 + 0.5) / n as f32;
+            acc += fresnel::conductor(mu, c.eta, c.k) * (2.0 * mu / n as f32);
+        }
+        acc
+    }
+
+    fn srgb_to_linear(c: f32) -> f32 {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            libm::powf((c + 0.055) / 1.055, 2.4)
+        }
+    }
+
+    #[test]
+    fn every_name_resolves_and_is_valid() {
+        for name in NAMES {
+            match by_name(name).unwrap_or_else(|| panic!("{name}")) {
+                Preset::Conductor(c) => assert_eq!(c.name, name),
+                Preset::Layer(l) => {
+                    assert_eq!(l.name, name);
+                    assert!(Km::new(l.km.k, l.km.s).is_ok());
+                }
+            }
+        }
+        assert!(by_name("verdigris").is_none());
+    }
+
+    #[test]
+    fn cuprite_reaches_its_r_inf_by_0_8_um_over_copper() {
+        // Leygraf et al. 2019: cuprite's brown-black is fully reached at 0.8 µm.
+        let cu = Optics::opaque(copper_diffuse_reflectance());
+        let cuprite = cuprite().km;
+        let r_inf = cuprite.r_inf();
+        let r08 = cuprite.optics(0.8).over(cu).r;
+        for c in 0..3 {
+            assert!(
+                (r08[c] / r_inf[c] - 1.0).abs() < 0.05,
+                "channel {c}: {} vs {}",
+                r08[c],
+                r_inf[c]
+            );
+        }
+        // A tenth of a micrometre is visibly less dark: the copper still shows through.
+        let r01 = cuprite.optics(0.1).over(cu).r;
+        assert!(r01.x > 3.0 * r08.x && r01.y > 2.0 * r08.y, "{r01} vs {r08}");
+        // ... and it is dark: brown-black, red above green above blue.
+        assert!(r08.max_element() < 0.06 && r08.x > r08.y && r08.y > r08.z);
+    }
+
+    #[test]
+    fn twelve_um_of_green_hides_the_cuprite() {
+        // Leygraf et al. 2019: 12 ± 2 µm of the green layer hides the cuprite.
+        let below = cuprite()
+            .km
+            .optics(0.8)
+            .over(Optics::opaque(copper_diffuse_reflectance()));
+        for green in [brochantite(), antlerite(), atacamite()] {
+            let r_inf = green.km.r_inf();
+            let r12 = green.km.optics(12.0).over(below).r;
+            for c in 0..3 {
+                assert!(
+                    (r12[c] / r_inf[c] - 1.0).abs() < 0.02,
+                    "{} channel {c}: {} vs {}",
+                    green.name,
+                    r12[c],
+                    r_inf[c]
+                );
+            }
+            // 4 µm is visibly not there yet.
+            let r4 = green.km.optics(4.0).over(below).r;
+            assert!((r4.y / r_inf.y - 1.0).abs() > 0.1, "{}: {r4}", green.name);
+        }
+    }
+
+    #[test]
+    fn green_fits_reproduce_their_target_colours() {
+        for (p, srgb) in [
+            (brochantite(), [0.18, 0.50, 0.42]),
+            (antlerite(), [0.20, 0.45, 0.30]),
+            (atacamite(), [0.15, 0.52, 0.45]),
+        ] {
+            let r_inf = p.km.r_inf();
+            for c in 0..3 {
+                let want = srgb_to_linear(srgb[c]);
+                assert!(
+                    (r_inf[c] / want - 1.0).abs() < 2e-3,
+                    "{} {c}: {} vs {want}",
+                    p.name,
+                    r_inf[c]
+                );
+                // 98% of R_inf over black at 10 µm (the fit criterion), to rounding.
+                let r10 = p.km.optics(10.0).r[c];
+                assert!(
+                    (r10 / r_inf[c] - 0.98).abs() < 2e-3,
+                    "{} {c}: {}",
+                    p.name,
+                    r10 / r_inf[c]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn copper_fresnel_matches_engine_tables() {
+        // REFERENCE.md §4: engine tables give F0 = (0.955, 0.637, 0.538); Palik-derived 0.952/0.620/0.511.
+        let c = copper();
+        let f0 = fresnel::conductor(1.0, c.eta, c.k);
+        assert!((f0 - Vec3::new(0.952, 0.620, 0.511)).abs().max_element() < 2e-3);
+        assert!((f0 - Vec3::new(0.955, 0.637, 0.538)).abs().max_element() < 0.03);
+    }
+
+    #[test]
+    fn mineral_interfaces_have_the_reference_reflectance() {
+        // REFERENCE.md §3: F0 about 0.07-0.10 for the basic copper salts, 0.24-0.31 for cuprite.
+        let f0 = |p: LayerPreset| match p.interface.fresnel {
+            Fresnel::Dielectric { ior } => fresnel::ior_to_f0(ior),
+            Fresnel::Schlick { f0 } => f0,
+        };
+        assert!((0.24..=0.31).contains(&f0(cuprite())));
+        for p in [brochantite(), antlerite(), atacamite()] {
+            assert!((0.07..=0.10).contains(&f0(p)), "{}: {}", p.name, f0(p));
+        }
+    }
+}

@@ -1,0 +1,914 @@
+//! Tests of the layered BSDF in the style of Mitsuba 3 (`chi2.py`) and pbrt-v4
+//! (`bsdfs_test.cpp`), REFERENCE.md §7: a chi-square test of `sample` against `pdf`, the energy
+//! and white-furnace tests, consistency of `sample` with `eval`/`pdf`, reciprocity, the
+//! zero-thickness limit, degenerate inputs and input validation.
+//!
+//! Run the longer variants (more outgoing directions) with `cargo test -- --ignored`.
+
+// `!(x > 0.0)` is deliberate: NaN counts as below the horizon.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use glam::{Vec2, Vec3};
+use patina_core::bsdf::{
+    fresnel, Fresnel, Interface, Layer, LayeredBsdf, LayeredMaterial, Lobe, SpecularCoupling,
+    Substrate,
+};
+use patina_core::km::{Km, Optics};
+use patina_core::{materials, BsdfError};
+use std::f64::consts::PI;
+
+const MODELS: [SpecularCoupling; 4] = [
+    SpecularCoupling::DorseyHanrahan,
+    SpecularCoupling::Pharr,
+    SpecularCoupling::RatioSquared,
+    SpecularCoupling::Physical,
+];
+
+// ---------------------------------------------------------------------------------------------
+// Deterministic randomness: a counter-based hash (SplitMix64 finaliser) of (seed, index).
+
+fn hash(seed: u64, i: u64) -> u64 {
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(i)
+        .wrapping_add(0x6A09_E667_F3BC_C909);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn u01(seed: u64, i: u64) -> f32 {
+    (hash(seed, i) >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
+    let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
+    Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Materials under test.
+
+fn ggx(alpha: f32, ior: f32) -> Interface {
+    Interface {
+        lobe: Lobe::Ggx { alpha },
+        fresnel: Fresnel::Dielectric { ior },
+    }
+}
+
+/// Copper / cuprite / brochantite from the presets.
+fn preset_stack(c: SpecularCoupling) -> LayeredMaterial<Vec3> {
+    LayeredMaterial::new(
+        materials::copper().substrate(),
+        &[
+            materials::cuprite().layer(),
+            materials::brochantite().layer(),
+        ],
+        c,
+    )
+    .unwrap()
+}
+
+/// A 2003-style stack: Phong interfaces (one Schlick), over a coloured diffuse substrate.
+fn phong_stack(c: SpecularCoupling) -> LayeredMaterial<Vec3> {
+    LayeredMaterial::new(
+        Substrate::Diffuse {
+            albedo: Vec3::new(0.7, 0.5, 0.3),
+        },
+        &[
+            Layer {
+                km: Km::new(Vec3::new(0.5, 0.8, 1.2), Vec3::splat(0.6)).unwrap(),
+                interface: Interface {
+                    lobe: Lobe::Phong { exponent: 60.0 },
+                    fresnel: Fresnel::Schlick { f0: 0.2 },
+                },
+            },
+            Layer {
+                km: Km::new(Vec3::new(0.05, 0.02, 0.04), Vec3::splat(0.3)).unwrap(),
+                interface: Interface {
+                    lobe: Lobe::Phong { exponent: 15.0 },
+                    fresnel: Fresnel::Dielectric { ior: 1.6 },
+                },
+            },
+        ],
+        c,
+    )
+    .unwrap()
+}
+
+/// White substrate, non-absorbing layers (all of index 1.5, so buried interfaces are
+/// index-matched), a GGX top: the white furnace.
+fn white_furnace(alpha: f32, layers: usize) -> LayeredMaterial<Vec3> {
+    let layer = Layer {
+        km: Km::new(Vec3::ZERO, Vec3::new(0.5, 1.0, 2.0)).unwrap(),
+        interface: ggx(alpha, 1.5),
+    };
+    LayeredMaterial::new(
+        Substrate::Diffuse { albedo: Vec3::ONE },
+        &vec![layer; layers],
+        SpecularCoupling::Physical,
+    )
+    .unwrap()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Chi-square machinery (after Mitsuba 3's chi2.py: histogram of samples on a (θ, φ) grid against
+// the integrated pdf, cells with expected count < 5 pooled, Sidak-corrected significance).
+
+/// ln Γ(x), Lanczos approximation (g = 7, n = 9), accurate to ~1e-15 for x > 0.
+fn ln_gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    let x = x - 1.0;
+    let mut a = G[0];
+    let t = x + 7.5;
+    for (i, g) in G.iter().enumerate().skip(1) {
+        a += g / (x + i as f64);
+    }
+    0.5 * (2.0 * PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+/// The regularised upper incomplete gamma function Q(a, x): series for x < a + 1, Lentz's
+/// continued fraction otherwise.
+fn gamma_q(a: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 1.0;
+    }
+    let lg = ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut sum, mut term, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..10_000 {
+            ap += 1.0;
+            term *= x / ap;
+            sum += term;
+            if term.abs() < sum.abs() * 1e-15 {
+                break;
+            }
+        }
+        1.0 - sum * (-x + a * x.ln() - lg).exp()
+    } else {
+        let tiny = 1e-300;
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / tiny;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..10_000 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = b + an / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        (-x + a * x.ln() - lg).exp() * h
+    }
+}
+
+const THETA_BINS: usize = 32;
+const PHI_BINS: usize = 64;
+const SAMPLES: u64 = 1_000_000;
+/// Tests at significance 1%, Sidak-corrected for the number of chi-square tests in the suite.
+const SUITE_TESTS: f64 = 48.0;
+
+/// Returns the p-value of the chi-square test of `sample` against `pdf` for `wo`.
+fn chi2_p_value(bsdf: &LayeredBsdf<'_, Vec3>, wo: Vec3, seed: u64) -> f64 {
+    let cells = THETA_BINS * PHI_BINS;
+    let mut observed = vec![0.0f64; cells + 1]; // last: samples that returned None
+    let dtheta = std::f32::consts::FRAC_PI_2 / THETA_BINS as f32;
+    let dphi = std::f32::consts::TAU / PHI_BINS as f32;
+    for i in 0..SAMPLES {
+        let (a, b, c) = (u01(seed, 3 * i), u01(seed, 3 * i + 1), u01(seed, 3 * i + 2));
+        match bsdf.sample(wo, a, Vec2::new(b, c)) {
+            Some(s) => {
+                assert!(
+                    s.wi.z > 0.0 && s.pdf > 0.0,
+                    "sample below horizon or zero pdf: {s:?}"
+                );
+                let theta = s.wi.z.clamp(-1.0, 1.0).acos();
+                let phi = s.wi.y.atan2(s.wi.x).rem_euclid(std::f32::consts::TAU);
+                let ti = ((theta / dtheta) as usize).min(THETA_BINS - 1);
+                let pi = ((phi / dphi) as usize).min(PHI_BINS - 1);
+                observed[ti * PHI_BINS + pi] += 1.0;
+            }
+            None => observed[cells] += 1.0,
+        }
+    }
+    // Expected counts: the pdf integrated over each cell by an 8x8 midpoint rule in (θ, φ).
+    let sub = 8;
+    let mut expected = vec![0.0f64; cells + 1];
+    let mut total = 0.0;
+    for ti in 0..THETA_BINS {
+        for pi in 0..PHI_BINS {
+            let mut acc = 0.0f64;
+            for a in 0..sub {
+                let theta = (ti as f32 + (a as f32 + 0.5) / sub as f32) * dtheta;
+                for b in 0..sub {
+                    let phi = (pi as f32 + (b as f32 + 0.5) / sub as f32) * dphi;
+                    let wi = Vec3::new(
+                        theta.sin() * phi.cos(),
+                        theta.sin() * phi.sin(),
+                        theta.cos(),
+                    );
+                    acc += bsdf.pdf(wo, wi) as f64 * theta.sin() as f64;
+                }
+            }
+            let e = acc * (dtheta * dphi) as f64 / (sub * sub) as f64 * SAMPLES as f64;
+            expected[ti * PHI_BINS + pi] = e;
+            total += e;
+        }
+    }
+    assert!(
+        total <= SAMPLES as f64 * 1.002,
+        "pdf integrates to {} > 1",
+        total / SAMPLES as f64
+    );
+    expected[cells] = (SAMPLES as f64 - total).max(0.0);
+    // Pool cells with expected count below 5; any sample where the pdf is zero fails outright.
+    let (mut chi2, mut dof) = (0.0f64, 0usize);
+    let (mut pool_o, mut pool_e) = (0.0f64, 0.0f64);
+    for (cell, (o, e)) in observed.iter().zip(&expected).enumerate() {
+        // (The last cell, samples that returned None, legitimately has expected count ~0 when
+        // almost no mass falls below the horizon.)
+        if *e == 0.0 && *o > 0.0 && cell < cells {
+            panic!(
+                "{o} samples in cell {cell} (theta bin {}, phi bin {}) where the pdf is zero",
+                cell / PHI_BINS,
+                cell % PHI_BINS
+            );
+        }
+        if *e < 5.0 {
+            pool_o += o;
+            pool_e += e;
+        } else {
+            chi2 += (o - e) * (o - e) / e;
+            dof += 1;
+        }
+    }
+    if pool_e > 0.0 {
+        chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
+        dof += 1;
+    }
+    let dof = dof.saturating_sub(1).max(1);
+    gamma_q(dof as f64 / 2.0, chi2 / 2.0)
+}
+
+fn assert_chi2(bsdf: &LayeredBsdf<'_, Vec3>, wo: Vec3, seed: u64, what: &str) {
+    let alpha = 1.0 - (1.0 - 0.01f64).powf(1.0 / SUITE_TESTS);
+    let p = chi2_p_value(bsdf, wo, seed);
+    eprintln!("{what}, wo = {wo}: p = {p:.4}");
+    assert!(
+        p > alpha,
+        "{what}, wo = {wo}: chi-square p-value {p:.3e} < {alpha:.3e}"
+    );
+}
+
+#[test]
+fn chi2_statistics_are_correct() {
+    // Q(k/2, x/2) is the chi-square survival function: known values.
+    assert!((gamma_q(1.0, 1.0) - (-1.0f64).exp()).abs() < 1e-12); // dof 2, x = 2
+    assert!((gamma_q(0.5, 3.841_458_820_694_124 / 2.0) - 0.05).abs() < 1e-9); // dof 1, 95%
+    assert!((gamma_q(50.0, 124.342_113_404_4 / 2.0) - 0.05).abs() < 1e-6); // dof 100, 95%
+}
+
+fn chi2_suite(directions: &[(f32, f32)]) {
+    for (m, model) in MODELS.into_iter().enumerate() {
+        let preset = preset_stack(model);
+        let phong = phong_stack(model);
+        for (k, &(theta, phi)) in directions.iter().enumerate() {
+            let wo = dir(theta, phi);
+            let seed = (m * 100 + k) as u64;
+            // Thin enough that every lobe (top, buried, metal, diffuse) carries weight.
+            assert_chi2(
+                &preset.at(&[0.2, 1.5]),
+                wo,
+                seed,
+                &format!("{model:?} preset stack"),
+            );
+            assert_chi2(
+                &phong.at(&[1.0, 0.5]),
+                wo,
+                seed + 50,
+                &format!("{model:?} Phong stack"),
+            );
+        }
+    }
+}
+
+#[test]
+fn chi2_sample_matches_pdf() {
+    chi2_suite(&[(30.0, 20.0), (72.0, 200.0)]);
+}
+
+#[test]
+#[ignore = "slow: more outgoing directions"]
+fn chi2_sample_matches_pdf_more_directions() {
+    chi2_suite(&[
+        (0.0, 0.0),
+        (10.0, 90.0),
+        (45.0, 300.0),
+        (60.0, 0.0),
+        (85.0, 45.0),
+    ]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Energy.
+
+/// Directional albedo `∫ f cos θi dωi` by stratified sampling with `n²` samples.
+fn albedo(bsdf: &LayeredBsdf<'_, Vec3>, wo: Vec3, n: usize) -> Vec3 {
+    let mut acc = [0.0f64; 3];
+    let golden = 0.618_033_988_749_895f64;
+    for i in 0..n {
+        for j in 0..n {
+            let idx = (i * n + j) as u64;
+            let u = Vec2::new(
+                (i as f32 + u01(7, 2 * idx)) / n as f32,
+                (j as f32 + u01(7, 2 * idx + 1)) / n as f32,
+            );
+            let ul = ((idx as f64 * golden) % 1.0) as f32;
+            if let Some(s) = bsdf.sample(wo, ul, u) {
+                for (a, w) in acc.iter_mut().zip(s.weight.to_array()) {
+                    *a += w as f64;
+                }
+            }
+        }
+    }
+    Vec3::from_array(acc.map(|a| (a / (n * n) as f64) as f32))
+}
+
+const ENERGY_DIRS: [(f32, f32); 5] = [
+    (0.0, 0.0),
+    (30.0, 10.0),
+    (60.0, 100.0),
+    (80.0, 0.0),
+    (88.0, 250.0),
+];
+
+#[test]
+fn albedo_never_exceeds_one_for_physical() {
+    let configs: Vec<(LayeredMaterial<Vec3>, Vec<f32>)> = vec![
+        (preset_stack(SpecularCoupling::Physical), vec![0.2, 1.5]),
+        (preset_stack(SpecularCoupling::Physical), vec![0.8, 12.0]),
+        (preset_stack(SpecularCoupling::Physical), vec![0.02, 0.0]),
+        (phong_stack(SpecularCoupling::Physical), vec![1.0, 0.5]),
+        (white_furnace(0.05, 1), vec![3.0]),
+        (
+            // White substrate and clear layers with *different* indices: buried interfaces
+            // reflect, the bound must still hold.
+            LayeredMaterial::new(
+                Substrate::Diffuse { albedo: Vec3::ONE },
+                &[
+                    Layer {
+                        km: Km::new(Vec3::ZERO, Vec3::splat(0.2)).unwrap(),
+                        interface: ggx(0.1, 2.9),
+                    },
+                    Layer {
+                        km: Km::new(Vec3::ZERO, Vec3::splat(0.1)).unwrap(),
+                        interface: ggx(0.3, 1.3),
+                    },
+                ],
+                SpecularCoupling::Physical,
+            )
+            .unwrap(),
+            vec![1.0, 1.0],
+        ),
+        (
+            // Clear layers over a white rough "metal" (k = 0, eta large: a near-perfect mirror).
+            LayeredMaterial::new(
+                Substrate::Conductor {
+                    eta: Vec3::splat(0.05),
+                    k: Vec3::splat(8.0),
+                    alpha: 0.2,
+                },
+                &[Layer {
+                    km: Km::new(Vec3::ZERO, Vec3::splat(0.05)).unwrap(),
+                    interface: ggx(0.4, 1.5),
+                }],
+                SpecularCoupling::Physical,
+            )
+            .unwrap(),
+            vec![0.5],
+        ),
+    ];
+    for (ci, (mat, d)) in configs.iter().enumerate() {
+        let bsdf = mat.at(d);
+        for (theta, phi) in ENERGY_DIRS {
+            let a = albedo(&bsdf, dir(theta, phi), 400);
+            assert!(
+                a.max_element() <= 1.0 + 1e-3,
+                "config {ci}, theta {theta}: albedo {a}"
+            );
+            assert!(a.min_element() >= 0.0);
+        }
+    }
+}
+
+#[test]
+fn albedo_of_preset_stacks_at_most_one_for_every_model() {
+    // The classical models do not conserve energy in general (see the next test), but with the
+    // presets' absorbing layers they stay below 1.
+    for model in MODELS {
+        let mat = preset_stack(model);
+        for d in [[0.2, 1.5], [0.8, 12.0], [0.05, 0.0]] {
+            let bsdf = mat.at(&d);
+            for (theta, phi) in ENERGY_DIRS {
+                let a = albedo(&bsdf, dir(theta, phi), 250);
+                assert!(
+                    a.max_element() <= 1.0 + 1e-3,
+                    "{model:?} {d:?} theta {theta}: {a}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn classical_models_overshoot_where_physical_does_not() {
+    // A white diffuse substrate under a clear glossy layer: DH96 adds the Fresnel highlight to a
+    // diffuse albedo of 1.
+    let layer = Layer {
+        km: Km::new(Vec3::ZERO, Vec3::ONE).unwrap(),
+        interface: ggx(0.2, 1.5),
+    };
+    let sub = Substrate::Diffuse { albedo: Vec3::ONE };
+    let dh = LayeredMaterial::new(sub, &[layer], SpecularCoupling::DorseyHanrahan).unwrap();
+    let a = albedo(&dh.at(&[2.0]), dir(70.0, 0.0), 200);
+    assert!(a.min_element() > 1.05, "DH96 albedo {a}");
+}
+
+#[test]
+fn white_furnace_is_one_for_physical() {
+    for (alpha, layers, d) in [
+        (0.05f32, 1usize, vec![2.0f32]),
+        (0.3, 1, vec![0.5]),
+        (0.8, 1, vec![10.0]),
+        (0.3, 3, vec![1.0, 0.3, 4.0]),
+        (0.3, 3, vec![1.0, 0.0, 0.0]), // upper layers absent: layer 0 is the top
+    ] {
+        let mat = white_furnace(alpha, layers);
+        let bsdf = mat.at(&d);
+        for (theta, phi) in ENERGY_DIRS {
+            let a = albedo(&bsdf, dir(theta, phi), 300);
+            for c in 0..3 {
+                assert!(
+                    (a[c] - 1.0).abs() < 0.01,
+                    "alpha {alpha}, {d:?}, theta {theta}: albedo {a}"
+                );
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Consistency, reciprocity.
+
+fn all_bsdfs() -> Vec<(String, LayeredMaterial<Vec3>, Vec<f32>)> {
+    let mut v = Vec::new();
+    for model in MODELS {
+        v.push((
+            format!("{model:?} preset thin"),
+            preset_stack(model),
+            vec![0.2, 1.5],
+        ));
+        v.push((
+            format!("{model:?} preset thick"),
+            preset_stack(model),
+            vec![0.8, 12.0],
+        ));
+        v.push((
+            format!("{model:?} phong"),
+            phong_stack(model),
+            vec![1.0, 0.5],
+        ));
+    }
+    v
+}
+
+#[test]
+fn sample_returns_eval_and_pdf() {
+    for (name, mat, d) in all_bsdfs() {
+        let bsdf = mat.at(&d);
+        let mut n = 0;
+        for i in 0..4000u64 {
+            let wo = dir(89.0 * u01(1, 4 * i), 360.0 * u01(1, 4 * i + 1));
+            let Some(s) = bsdf.sample(
+                wo,
+                u01(2, i),
+                Vec2::new(u01(1, 4 * i + 2), u01(1, 4 * i + 3)),
+            ) else {
+                continue;
+            };
+            n += 1;
+            let f = bsdf.eval(wo, s.wi);
+            let p = bsdf.pdf(wo, s.wi);
+            assert!(
+                (s.f - f).abs().max_element() <= 1e-5 * (1.0 + f.max_element()),
+                "{name}: {s:?} vs {f}"
+            );
+            assert!((s.pdf - p).abs() <= 1e-5 * p, "{name}: {} vs {p}", s.pdf);
+            let w = f * s.wi.z / p;
+            assert!((s.weight - w).abs().max_element() <= 1e-5 * (1.0 + w.max_element()));
+            assert!(s.weight.is_finite() && s.weight.min_element() >= 0.0);
+            assert!((s.wi.length() - 1.0).abs() < 1e-5);
+        }
+        assert!(n > 3000, "{name}: only {n} samples");
+    }
+}
+
+#[test]
+fn every_model_is_reciprocal() {
+    for (name, mat, d) in all_bsdfs() {
+        let bsdf = mat.at(&d);
+        for i in 0..2000u64 {
+            let a = dir(89.5 * u01(3, 4 * i), 360.0 * u01(3, 4 * i + 1));
+            let b = dir(89.5 * u01(3, 4 * i + 2), 360.0 * u01(3, 4 * i + 3));
+            let (fab, fba) = (bsdf.eval(a, b), bsdf.eval(b, a));
+            let scale = 1e-4 * (1e-3 + fab.max_element());
+            assert!(
+                (fab - fba).abs().max_element() <= scale,
+                "{name}: f({a}, {b}) = {fab}, reversed {fba}"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Zero thickness, degenerate inputs.
+
+#[test]
+fn zero_thickness_is_exactly_the_substrate() {
+    let copper = materials::copper();
+    let bare_metal =
+        LayeredMaterial::new(copper.substrate(), &[], SpecularCoupling::Physical).unwrap();
+    let grey = Substrate::Diffuse {
+        albedo: Vec3::new(0.6, 0.4, 0.2),
+    };
+    let bare_grey = LayeredMaterial::new(grey, &[], SpecularCoupling::Physical).unwrap();
+    for model in MODELS {
+        let layers = [
+            materials::cuprite().layer(),
+            materials::brochantite().layer(),
+            materials::black_crust().layer(),
+        ];
+        let metal = LayeredMaterial::new(copper.substrate(), &layers, model).unwrap();
+        let diffuse = LayeredMaterial::new(grey, &layers, model).unwrap();
+        for (mat, bare) in [(&metal, &bare_metal), (&diffuse, &bare_grey)] {
+            let (z, b) = (mat.at(&[0.0, 0.0, 0.0]), bare.at(&[]));
+            for i in 0..500u64 {
+                let wo = dir(89.0 * u01(5, 4 * i), 360.0 * u01(5, 4 * i + 1));
+                let wi = dir(89.0 * u01(5, 4 * i + 2), 360.0 * u01(5, 4 * i + 3));
+                assert_eq!(z.eval(wo, wi), b.eval(wo, wi), "{model:?}");
+                assert_eq!(z.pdf(wo, wi), b.pdf(wo, wi), "{model:?}");
+                let u = Vec2::new(u01(6, 2 * i), u01(6, 2 * i + 1));
+                assert_eq!(
+                    z.sample(wo, u01(8, i), u),
+                    b.sample(wo, u01(8, i), u),
+                    "{model:?}"
+                );
+            }
+        }
+    }
+    // And the bare substrates are what they should be: Lambert, and Cook-Torrance GGX with the
+    // conductor Fresnel (written out here independently, in f64).
+    let b = bare_grey.at(&[]);
+    assert_eq!(
+        b.eval(dir(10.0, 0.0), dir(50.0, 90.0)),
+        Vec3::new(0.6, 0.4, 0.2) / std::f32::consts::PI
+    );
+    let m = bare_metal.at(&[]);
+    let alpha = copper.alpha as f64;
+    for (wo, wi) in [
+        (dir(20.0, 0.0), dir(40.0, 180.0)),
+        (dir(60.0, 30.0), dir(10.0, 250.0)),
+        (dir(80.0, 0.0), dir(80.0, 180.0)),
+    ] {
+        let (o, i) = (wo.to_array().map(f64::from), wi.to_array().map(f64::from));
+        let sum = [o[0] + i[0], o[1] + i[1], o[2] + i[2]];
+        let len = (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]).sqrt();
+        let h = sum.map(|x| x / len);
+        let a2 = alpha * alpha;
+        let d = a2 / (PI * (h[2] * h[2] * (a2 - 1.0) + 1.0).powi(2));
+        let lambda = |c: f64| (((1.0 + a2 * (1.0 - c * c) / (c * c)).sqrt()) - 1.0) / 2.0;
+        let g = 1.0 / (1.0 + lambda(o[2]) + lambda(i[2]));
+        let cos_d = o[0] * h[0] + o[1] * h[1] + o[2] * h[2];
+        let f = fresnel::conductor(cos_d as f32, copper.eta, copper.k);
+        let got = m.eval(wo, wi);
+        for c in 0..3 {
+            let want = f[c] as f64 * d * g / (4.0 * o[2] * i[2]);
+            assert!(
+                (got[c] as f64 - want).abs() < 1e-4 * want,
+                "{got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_thickness_counts_as_zero() {
+    let mat = preset_stack(SpecularCoupling::Physical);
+    let (wo, wi) = (dir(30.0, 0.0), dir(40.0, 170.0));
+    let zero = mat.at(&[0.0, 0.0]).eval(wo, wi);
+    for d in [
+        [f32::NAN, -1.0],
+        [f32::NEG_INFINITY, f32::INFINITY],
+        [-0.0, f32::NAN],
+    ] {
+        assert_eq!(mat.at(&d).eval(wo, wi), zero, "{d:?}");
+    }
+    assert_eq!(mat.at(&[]).eval(wo, wi), zero);
+    assert_eq!(
+        mat.at(&[0.8]).eval(wo, wi),
+        mat.at(&[0.8, 0.0, 5.0, 7.0]).eval(wo, wi)
+    );
+}
+
+#[test]
+fn degenerate_directions_give_defined_results() {
+    let weird = [
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(0.6, 0.0, -0.8),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(1.0, 0.0, 1e-7).normalize(),
+        Vec3::new(0.0, 1.0, 1e-30),
+        Vec3::ZERO,
+        Vec3::new(f32::NAN, 0.0, 1.0),
+        Vec3::new(0.0, 0.0, f32::INFINITY),
+        Vec3::Z,
+    ];
+    for (name, mat, d) in all_bsdfs() {
+        for thick in [
+            d.clone(),
+            vec![0.0, 0.0],
+            vec![1e-9, 1e-9],
+            vec![1e30, 1e30],
+        ] {
+            let bsdf = mat.at(&thick);
+            for &wo in &weird {
+                for &wi in &weird {
+                    let f = bsdf.eval(wo, wi);
+                    let p = bsdf.pdf(wo, wi);
+                    assert!(
+                        f.is_finite() && f.min_element() >= 0.0 && p.is_finite() && p >= 0.0,
+                        "{name} {wo} {wi}: {f} {p}"
+                    );
+                    if !(wo.z > 0.0) || !(wi.z > 0.0) {
+                        assert_eq!((f, p), (Vec3::ZERO, 0.0));
+                    }
+                }
+                for u in [
+                    Vec2::ZERO,
+                    Vec2::ONE,
+                    Vec2::new(0.0, 1.0),
+                    Vec2::new(1.0, 0.0),
+                    Vec2::splat(0.5),
+                ] {
+                    for ul in [0.0, 0.5, 1.0, -3.0, 7.0, f32::NAN] {
+                        if let Some(s) = bsdf.sample(wo, ul, u) {
+                            assert!(
+                                wo.z > 0.0 && s.wi.z > 0.0 && s.pdf > 0.0 && s.weight.is_finite(),
+                                "{name}: {s:?}"
+                            );
+                        }
+                    }
+                }
+                if !(wo.z > 0.0) {
+                    assert!(bsdf.sample(wo, 0.5, Vec2::splat(0.5)).is_none());
+                }
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation, the classic helper, other spectra.
+
+#[test]
+fn invalid_descriptions_are_rejected_with_the_field() {
+    let ok = materials::cuprite().layer();
+    let cu = materials::copper().substrate();
+    let err = |sub, layers: &[Layer<Vec3>]| {
+        LayeredMaterial::new(sub, layers, SpecularCoupling::Physical).unwrap_err()
+    };
+    let mut bad = ok;
+    bad.interface.lobe = Lobe::Ggx { alpha: f32::NAN };
+    assert!(matches!(
+        err(cu, &[ok, bad]),
+        BsdfError::Parameter {
+            layer: Some(1),
+            field: "alpha",
+            ..
+        }
+    ));
+    bad = ok;
+    bad.interface.fresnel = Fresnel::Dielectric { ior: 0.9 };
+    assert!(matches!(
+        err(cu, &[bad]),
+        BsdfError::Parameter {
+            layer: Some(0),
+            field: "ior",
+            ..
+        }
+    ));
+    bad = ok;
+    bad.interface.fresnel = Fresnel::Schlick { f0: 1.0 };
+    assert!(matches!(
+        err(cu, &[bad]),
+        BsdfError::Parameter { field: "f0", .. }
+    ));
+    bad = ok;
+    bad.interface.lobe = Lobe::Phong { exponent: -1.0 };
+    assert!(matches!(
+        err(cu, &[bad]),
+        BsdfError::Parameter {
+            field: "exponent",
+            ..
+        }
+    ));
+    bad = ok;
+    bad.km = Km::new_unchecked(Vec3::new(1.0, -2.0, 0.0), Vec3::ONE);
+    assert!(matches!(
+        err(cu, &[ok, ok, bad]),
+        BsdfError::Km { layer: 2, .. }
+    ));
+    assert!(matches!(
+        err(cu, &[ok; 5]),
+        BsdfError::TooManyLayers { count: 5 }
+    ));
+    let e = err(
+        Substrate::Conductor {
+            eta: Vec3::new(0.2, f32::NAN, 1.0),
+            k: Vec3::ONE,
+            alpha: 0.1,
+        },
+        &[],
+    );
+    assert!(
+        matches!(
+            e,
+            BsdfError::Parameter {
+                layer: None,
+                field: "eta",
+                channel: 1,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let e = err(
+        Substrate::Diffuse {
+            albedo: Vec3::new(0.5, 0.5, 1.5),
+        },
+        &[],
+    );
+    assert!(matches!(
+        e,
+        BsdfError::Parameter {
+            layer: None,
+            field: "albedo",
+            channel: 2,
+            ..
+        }
+    ));
+    assert!(e.to_string().contains("albedo") && e.to_string().contains("1.5"));
+}
+
+#[test]
+fn classic_shading_follows_the_coupling_models() {
+    // Two thick-enough layers (presence 1) over a diffuse substrate, GGX interfaces.
+    let (k0, s0, k1, s1) = (0.5f32, 0.6f32, 0.1f32, 0.4f32);
+    let layers = [
+        Layer {
+            km: Km::new(Vec3::splat(k0), Vec3::splat(s0)).unwrap(),
+            interface: ggx(0.2, 1.5),
+        },
+        Layer {
+            km: Km::new(Vec3::splat(k1), Vec3::splat(s1)).unwrap(),
+            interface: ggx(0.1, 1.7),
+        },
+    ];
+    let sub = Substrate::Diffuse {
+        albedo: Vec3::splat(0.8),
+    };
+    let d = [2.0f32, 1.5];
+    // Independent KM: the textbook sinh/cosh form in f64.
+    let km = |k: f64, s: f64, d: f64| {
+        let a = (s + k) / s;
+        let b = (a * a - 1.0).sqrt();
+        let (sh, ch) = ((b * s * d).sinh(), (b * s * d).cosh());
+        (sh / (a * sh + b * ch), b / (a * sh + b * ch))
+    };
+    let (r0, t0) = km(k0 as f64, s0 as f64, 2.0);
+    let (r1, t1) = km(k1 as f64, s1 as f64, 1.5);
+    let r01 = r0 + t0 * t0 * 0.8 / (1.0 - r0 * 0.8);
+    let r_stack = r1 + t1 * t1 * r01 / (1.0 - r1 * r01);
+    let f0_top = fresnel::ior_to_f0(1.7) as f64;
+    let f0_buried = fresnel::ior_to_f0(1.5) as f64;
+    for model in [
+        SpecularCoupling::DorseyHanrahan,
+        SpecularCoupling::Pharr,
+        SpecularCoupling::RatioSquared,
+    ] {
+        let mat = LayeredMaterial::new(sub, &layers, model).unwrap();
+        let c = mat.at(&d).classic();
+        assert_eq!(c.count, 2);
+        assert!(
+            (c.diffuse.x as f64 - r_stack).abs() < 1e-5,
+            "{model:?}: {} vs {r_stack}",
+            c.diffuse.x
+        );
+        assert!((c.lobes[0].color.x as f64 - f0_top).abs() < 1e-6);
+        assert!((c.lobes[0].roughness - 0.1).abs() < 1e-6);
+        let ratio = t1 * t1;
+        assert!((c.lobes[1].color.x as f64 - ratio * f0_buried).abs() < 1e-5);
+        let want_alpha = match model {
+            SpecularCoupling::DorseyHanrahan => 0.2,
+            SpecularCoupling::Pharr => (0.2 / ratio).min(1.0),
+            _ => (2.0 / ((2.0 / 0.04 - 2.0) * ratio * ratio + 2.0)).sqrt(),
+        };
+        assert!(
+            (c.lobes[1].roughness as f64 - want_alpha).abs() < 1e-4 * want_alpha,
+            "{model:?}: {} vs {want_alpha}",
+            c.lobes[1].roughness
+        );
+    }
+    // Physical: the buried highlight is weaker than DH96's (the top interface takes its share).
+    let dh = LayeredMaterial::new(sub, &layers, SpecularCoupling::DorseyHanrahan).unwrap();
+    let ph = LayeredMaterial::new(sub, &layers, SpecularCoupling::Physical).unwrap();
+    let (cd, cp) = (dh.at(&d).classic(), ph.at(&d).classic());
+    assert!(cp.lobes[1].color.x < cd.lobes[1].color.x && cp.diffuse.x < cd.diffuse.x);
+}
+
+#[test]
+fn spectra_agree_across_representations() {
+    // The same grey material as f32, Vec3 and [f32; 8] gives the same values.
+    let lay = |s: f32| (Km::new_unchecked(0.4, s), ggx(0.3, 1.6));
+    let (km, itf) = lay(0.7);
+    let m1 = LayeredMaterial::<f32>::new(
+        Substrate::Conductor {
+            eta: 0.9,
+            k: 2.5,
+            alpha: 0.2,
+        },
+        &[Layer { km, interface: itf }],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let m3 = LayeredMaterial::<Vec3>::new(
+        Substrate::Conductor {
+            eta: Vec3::splat(0.9),
+            k: Vec3::splat(2.5),
+            alpha: 0.2,
+        },
+        &[Layer {
+            km: Km::new_unchecked(Vec3::splat(0.4), Vec3::splat(0.7)),
+            interface: itf,
+        }],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let m8 = LayeredMaterial::<[f32; 8]>::new(
+        Substrate::Conductor {
+            eta: [0.9; 8],
+            k: [2.5; 8],
+            alpha: 0.2,
+        },
+        &[Layer {
+            km: Km::new_unchecked([0.4; 8], [0.7; 8]),
+            interface: itf,
+        }],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let (b1, b3, b8) = (m1.at(&[0.7]), m3.at(&[0.7]), m8.at(&[0.7]));
+    for i in 0..200u64 {
+        let wo = dir(85.0 * u01(9, 2 * i), 0.0);
+        let wi = dir(85.0 * u01(9, 2 * i + 1), 140.0);
+        let f = b1.eval(wo, wi);
+        assert!((b3.eval(wo, wi) - Vec3::splat(f)).abs().max_element() <= 1e-6 * (1.0 + f));
+        assert!(b8
+            .eval(wo, wi)
+            .iter()
+            .all(|v| (v - f).abs() <= 1e-6 * (1.0 + f)));
+        assert!((b1.pdf(wo, wi) - b3.pdf(wo, wi)).abs() <= 1e-6 * b1.pdf(wo, wi));
+    }
+    let _ = Optics::<f32>::clear();
+}
