@@ -8,8 +8,11 @@
 //! between exactly tied hits) is the same on every machine and thread count.
 //!
 //! Queries: [`TriangleBvh::intersect`] (closest hit in `(0, t_max]`) and
-//! [`TriangleBvh::is_occluded`] (any hit, via `ray_traverse_miss`, which stops at the first).
-//! Neither allocates.
+//! [`TriangleBvh::is_occluded`] (any hit, stopping at the first, like `obvhs`'s
+//! `ray_traverse_miss`). Neither allocates. Both are written with `obvhs`'s `traverse!` macro so
+//! that its node test inlines into them, and each has a copy compiled for AVX2 that is chosen at
+//! run time when the CPU has it: the workspace builds for baseline x86-64, and the wider
+//! instructions roughly halve the cost of a ray on this project's machine.
 
 use glam::{Vec3, Vec3A};
 use obvhs::{
@@ -114,24 +117,53 @@ impl TriangleBvh {
         if self.tris.is_empty() {
             return None;
         }
-        let mut hit = RayHit::none();
+        let ray = to_bvh_ray(ray, t_max);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.intersect_avx2(ray) };
+            }
+        }
+        self.intersect_generic(ray)
+    }
+
+    /// Closest-hit traversal with `obvhs`'s `traverse!` macro (as its `ray_traverse` does).
+    #[inline(always)]
+    fn intersect_generic(&self, ray: BvhRay) -> Option<TriangleHit> {
+        use glam::UVec2;
         let tris = &self.tris;
-        let found = self
-            .bvh
-            .ray_traverse(to_bvh_ray(ray, t_max), &mut hit, |r, id| {
-                let t = tris[id].intersect(r);
-                // The node test clamps t >= 1e-4 internally; the triangle test accepts t >= 0,
-                // so reject the zero-distance self-hit explicitly.
-                if t > 0.0 {
-                    t
-                } else {
-                    f32::INFINITY
+        let bvh = &self.bvh;
+        let mut traverse_ray = ray;
+        let mut best = RayHit::none();
+        let mut state = bvh.new_traversal(ray.direction);
+        let mut node;
+        obvhs::traverse!(
+            bvh,
+            node,
+            state,
+            node.intersect_ray(&traverse_ray, state.oct_inv4),
+            {
+                let t = tris[state.primitive_id as usize].intersect(&traverse_ray);
+                // The triangle test accepts t >= 0: reject the zero-distance self-hit.
+                if t > 0.0 && t < traverse_ray.tmax {
+                    best.primitive_id = state.primitive_id;
+                    best.t = t;
+                    traverse_ray.tmax = t;
                 }
-            });
-        found.then(|| TriangleHit {
-            triangle: self.bvh.primitive_indices[hit.primitive_id as usize],
-            t: hit.t,
+            }
+        );
+        (best.primitive_id != obvhs::ray::INVALID_ID).then(|| TriangleHit {
+            triangle: bvh.primitive_indices[best.primitive_id as usize],
+            t: best.t,
         })
+    }
+
+    /// [`Self::intersect_generic`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,sse4.1,sse4.2,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn intersect_avx2(&self, ray: BvhRay) -> Option<TriangleHit> {
+        self.intersect_generic(ray)
     }
 
     /// Whether any triangle is hit with `0 < t <= t_max`.
@@ -141,15 +173,51 @@ impl TriangleBvh {
         if self.tris.is_empty() {
             return false;
         }
-        let tris = &self.tris;
-        !self.bvh.ray_traverse_miss(to_bvh_ray(ray, t_max), |r, id| {
-            let t = tris[id].intersect(r);
-            if t > 0.0 {
-                t
-            } else {
-                f32::INFINITY
+        let ray = to_bvh_ray(ray, t_max);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.is_occluded_avx2(ray) };
             }
-        })
+        }
+        self.is_occluded_generic(ray)
+    }
+
+    /// Any-hit traversal, written out with `obvhs`'s `traverse!` macro (as its
+    /// `ray_traverse_miss` is) so that the node and triangle tests inline into the caller.
+    #[inline(always)]
+    fn is_occluded_generic(&self, ray: BvhRay) -> bool {
+        use glam::UVec2;
+        let tris = &self.tris;
+        let bvh = &self.bvh;
+        let mut state = bvh.new_traversal(ray.direction);
+        let mut node;
+        let mut occluded = false;
+        'traversal: {
+            obvhs::traverse!(
+                bvh,
+                node,
+                state,
+                node.intersect_ray(&ray, state.oct_inv4),
+                {
+                    let t = tris[state.primitive_id as usize].intersect(&ray);
+                    if t > 0.0 && t <= ray.tmax {
+                        occluded = true;
+                        break 'traversal;
+                    }
+                }
+            );
+        }
+        occluded
+    }
+
+    /// The same traversal compiled for AVX2: `obvhs`'s node test is inlined here, so this
+    /// copy of it may use the wider instruction set (the build targets baseline x86-64).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,sse4.1,sse4.2,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn is_occluded_avx2(&self, ray: BvhRay) -> bool {
+        self.is_occluded_generic(ray)
     }
 }
 
@@ -253,6 +321,12 @@ mod tests {
                 other => panic!("mismatch {other:?}"),
             }
             assert_eq!(bvh.is_occluded(&ray, 10.0), expected.is_some());
+            // The portable path (used on CPUs without AVX2) agrees with the dispatched one.
+            assert_eq!(bvh.intersect_generic(to_bvh_ray(&ray, 10.0)), got);
+            assert_eq!(
+                bvh.is_occluded_generic(to_bvh_ray(&ray, 10.0)),
+                expected.is_some()
+            );
         }
         assert!(hits > 1000);
     }
