@@ -12,7 +12,7 @@
 //! `ray_traverse_miss`). Neither allocates. Both are written with `obvhs`'s `traverse!` macro so
 //! that its node test inlines into them, and each has a copy compiled for AVX2 that is chosen at
 //! run time when the CPU has it: the workspace builds for baseline x86-64, and the wider
-//! instructions roughly halve the cost of a ray on this project's machine.
+//! instructions save about 15-20% of the CPU time per ray on this project's machine.
 
 use glam::{Vec3, Vec3A};
 use obvhs::{
