@@ -37,6 +37,9 @@ pub(crate) struct Table<T> {
     v: [T; TABLE_N],
 }
 
+/// An all-zero table, for lobes and exits that have none.
+pub(crate) static ZERO_TABLE: Table<f32> = Table { v: [0.0; TABLE_N] };
+
 impl<T: Spectrum> Table<T> {
     pub(crate) fn zero() -> Self {
         Table {

@@ -22,7 +22,6 @@
 // `!(x > 0.0)` is deliberate: NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::math::F4;
 use crate::spectrum::Spectrum;
 
 /// Exact unpolarised Fresnel reflectance of a smooth dielectric interface.
@@ -57,49 +56,55 @@ pub fn schlick(cos_i: f32, f0: f32) -> f32 {
 }
 
 /// Fresnel reflectance of a conductor with relative complex index `eta + i k`, per channel.
-///
-/// Four channels at a time, straight-line lane-wise code so that it vectorises (as the
-/// Kubelka-Munk kernel does); `(R_s + R_p) / 2` is folded into `R_s t3 / (t3 + t4)`, one
-/// division per channel.
 #[inline]
 #[must_use]
 pub fn conductor<S: Spectrum>(cos_i: f32, eta: S, k: S) -> S {
+    conductor_terms(cos_i, ConductorTerms::new(eta, k))
+}
+
+/// The per-channel constants of [`conductor`] that do not depend on the angle:
+/// `η² - κ²` and `4 η² κ²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConductorTerms<S> {
+    /// `η² - κ²` per channel.
+    pub n2_minus_k2: S,
+    /// `4 η² κ²` per channel.
+    pub four_n2k2: S,
+}
+
+impl<S: Spectrum> ConductorTerms<S> {
+    /// The constants for the complex index `eta + i k`.
+    #[inline]
+    #[must_use]
+    pub fn new(eta: S, k: S) -> Self {
+        ConductorTerms {
+            n2_minus_k2: eta.zip_map(k, |n, k| n * n - k * k),
+            four_n2k2: eta.zip_map(k, |n, k| 4.0 * n * n * k * k),
+        }
+    }
+}
+
+/// [`conductor`] from precomputed constants. `(R_s + R_p) / 2` is folded into
+/// `R_s t3 / (t3 + t4)`, so each channel costs two square roots and one division.
+#[inline]
+#[must_use]
+pub fn conductor_terms<S: Spectrum>(cos_i: f32, terms: ConductorTerms<S>) -> S {
     let c = cos_i.clamp(0.0, 1.0);
     let c2 = c * c;
     let s2 = 1.0 - c2;
-    let mut out = eta;
-    let mut base = 0;
-    while base < S::CHANNELS {
-        let lanes = (S::CHANNELS - base).min(4);
-        let mut n4 = F4::splat(1.0);
-        let mut k4 = F4::splat(0.0);
-        for j in 0..lanes {
-            n4.0[j] = eta.channel(base + j);
-            k4.0[j] = k.channel(base + j);
-        }
-        let r = conductor4(c, c2, s2, n4, k4);
-        for j in 0..lanes {
-            *out.channel_mut(base + j) = r.0[j];
-        }
-        base += 4;
-    }
-    out
-}
-
-#[inline(always)]
-fn conductor4(c: f32, c2: f32, s2: f32, n: F4, k: F4) -> F4 {
-    let n2 = n * n;
-    let k2 = k * k;
-    let t0 = n2 - k2 - s2;
-    let a2b2 = (t0 * t0 + n2 * k2 * 4.0).sqrt();
-    let a = ((a2b2 + t0) * 0.5).max(0.0).sqrt();
-    let t1 = a2b2 + c2;
-    let t2 = a * (2.0 * c);
-    let t3 = a2b2 * c2 + s2 * s2;
-    let t4 = t2 * s2;
-    let f = (t1 - t2) * t3 / ((t1 + t2) * (t3 + t4)).max(f32::MIN_POSITIVE);
-    let f = f.max(0.0);
-    f.select_lt(1.0, f, F4::splat(1.0))
+    let s4 = s2 * s2;
+    let two_c = 2.0 * c;
+    terms.n2_minus_k2.zip_map(terms.four_n2k2, |a_, b_| {
+        let t0 = a_ - s2;
+        let a2b2 = libm::sqrtf(t0 * t0 + b_);
+        let a = libm::sqrtf((0.5 * (a2b2 + t0)).max(0.0));
+        let t1 = a2b2 + c2;
+        let t2 = a * two_c;
+        let t3 = a2b2 * c2 + s4;
+        let t4 = t2 * s2;
+        let f = (t1 - t2) * t3 / ((t1 + t2) * (t3 + t4)).max(f32::MIN_POSITIVE);
+        f.clamp(0.0, 1.0)
+    })
 }
 
 /// Normal-incidence reflectance of a dielectric, `((η - 1) / (η + 1))²`.

@@ -7,7 +7,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::fresnel;
+use super::fresnel::{self, ConductorTerms};
 use super::microfacet::{ggx_eval_pdf, ggx_sample};
 use super::phong::{phong_eval_pdf, phong_sample};
 use crate::spectrum::Spectrum;
@@ -64,14 +64,10 @@ pub(crate) enum LobeFresnel<S> {
     },
     /// A conductor, complex index relative to air and to the layer above.
     Conductor {
-        /// Real part against air.
-        eta: S,
-        /// Imaginary part against air.
-        k: S,
-        /// Real part against the layer above.
-        eta_b: S,
-        /// Imaginary part against the layer above.
-        k_b: S,
+        /// Constants of the index against air.
+        exposed: ConductorTerms<S>,
+        /// Constants of the index against the layer above.
+        buried: ConductorTerms<S>,
         /// Blend weight of the buried form.
         mix: f32,
     },
@@ -97,12 +93,10 @@ impl<S: Spectrum> LobeFresnel<S> {
                 mix: m,
             },
             LobeFresnel::Conductor {
-                eta, k, eta_b, k_b, ..
+                exposed, buried, ..
             } => LobeFresnel::Conductor {
-                eta,
-                k,
-                eta_b,
-                k_b,
+                exposed,
+                buried,
                 mix: m,
             },
         }
@@ -166,20 +160,18 @@ impl<S: Spectrum> LobeFresnel<S> {
                 || fresnel::schlick(cos, buried),
             )),
             LobeFresnel::Conductor {
-                eta,
-                k,
-                eta_b,
-                k_b,
+                exposed,
+                buried,
                 mix,
             } => {
                 if mix <= 0.0 {
-                    fresnel::conductor(cos, eta, k)
+                    fresnel::conductor_terms(cos, exposed)
                 } else if mix >= 1.0 {
-                    fresnel::conductor(cos, eta_b, k_b)
+                    fresnel::conductor_terms(cos, buried)
                 } else {
-                    fresnel::conductor(cos, eta, k)
+                    fresnel::conductor_terms(cos, exposed)
                         .scale(1.0 - mix)
-                        .add(fresnel::conductor(cos, eta_b, k_b).scale(mix))
+                        .add(fresnel::conductor_terms(cos, buried).scale(mix))
                 }
             }
         }

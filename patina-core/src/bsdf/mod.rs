@@ -126,7 +126,7 @@ use glam::{Vec2, Vec3};
 
 use crate::km::{Km, KmError, Optics};
 use crate::spectrum::Spectrum;
-use albedo::{integrate, Table};
+use albedo::{integrate, Table, ZERO_TABLE};
 use lobes::{LobeFresnel, Shape};
 use microfacet::{alpha_to_phong, phong_to_alpha, ALPHA_MIN};
 use phong::PHONG_MAX;
@@ -603,10 +603,8 @@ impl<S: Spectrum> LayeredMaterial<S> {
             Some((eta, k, alpha)) => {
                 let n0 = if physical && count > 0 { iors[0] } else { 1.0 };
                 let fr = LobeFresnel::Conductor {
-                    eta,
-                    k,
-                    eta_b: eta.scale(1.0 / n0),
-                    k_b: k.scale(1.0 / n0),
+                    exposed: fresnel::ConductorTerms::new(eta, k),
+                    buried: fresnel::ConductorTerms::new(eta.scale(1.0 / n0), k.scale(1.0 / n0)),
                     mix: 0.0,
                 };
                 let shape = Shape::Ggx(alpha);
@@ -690,13 +688,13 @@ impl<S: Spectrum> LayeredMaterial<S> {
                 weight: S::zero(),
                 weight_mean: 0.0,
                 coupled: false,
-                albedo: AlbedoRef::Layer(0, 0.0),
+                albedo: AlbedoRef::NONE,
             }; MAX_LOBES],
             count: 0,
             diffuse: S::zero(),
             diffuse_norm: PI,
             exit_w: 0.0,
-            exit_layer: 0,
+            exit_table: &ZERO_TABLE,
         };
         match top {
             None => bsdf.bare_substrate(),
@@ -719,29 +717,50 @@ impl<S: Spectrum> LayeredMaterial<S> {
     }
 }
 
-/// Where a lobe's albedo estimate comes from: layer `i`'s tables or the metal's, blended.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum AlbedoRef {
-    Layer(usize, f32),
-    Metal(f32),
+/// Where a lobe's albedo estimate comes from: two tables blended by `mix`.
+#[derive(Clone, Copy, Debug)]
+struct AlbedoRef<'a> {
+    exposed: &'a Table<f32>,
+    buried: &'a Table<f32>,
+    mix: f32,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct ActiveLobe<S> {
+impl<'a> AlbedoRef<'a> {
+    const NONE: AlbedoRef<'static> = AlbedoRef {
+        exposed: &ZERO_TABLE,
+        buried: &ZERO_TABLE,
+        mix: 0.0,
+    };
+
+    #[inline(always)]
+    fn lookup(&self, mu: f32) -> f32 {
+        if self.mix <= 0.0 {
+            self.exposed.lookup(mu)
+        } else if self.mix >= 1.0 {
+            self.buried.lookup(mu)
+        } else {
+            let a = self.exposed.lookup(mu);
+            a + self.mix * (self.buried.lookup(mu) - a)
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct ActiveLobe<'a, S> {
     shape: Shape,
     fresnel: LobeFresnel<S>,
     weight: S,
     weight_mean: f32,
     /// Multiplied by the top interface's transmission factors `x(μo) x(μi)` (Physical).
     coupled: bool,
-    albedo: AlbedoRef,
+    albedo: AlbedoRef<'a>,
 }
 
 /// The BSDF at one shading point. See the [module documentation](self).
 #[derive(Clone, Copy, Debug)]
 pub struct LayeredBsdf<'a, S> {
     material: &'a LayeredMaterial<S>,
-    lobes: [ActiveLobe<S>; MAX_LOBES],
+    lobes: [ActiveLobe<'a, S>; MAX_LOBES],
     count: usize,
     /// Diffuse coefficient: `f_d = x(μo) x(μi) diffuse`.
     diffuse: S,
@@ -749,7 +768,8 @@ pub struct LayeredBsdf<'a, S> {
     diffuse_norm: f32,
     /// Presence of the top interface in `x(μ) = 1 - exit_w E_t(μ)`; 0 outside Physical.
     exit_w: f32,
-    exit_layer: usize,
+    /// The top interface's albedo table `E_t`.
+    exit_table: &'a Table<f32>,
 }
 
 #[inline]
@@ -761,7 +781,7 @@ fn bilinear<T: Spectrum>(a: T, b: T, c: T, d: T, wa: f32, wt: f32) -> T {
 }
 
 impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
-    fn push(&mut self, lobe: ActiveLobe<S>) {
+    fn push(&mut self, lobe: ActiveLobe<'a, S>) {
         if lobe.weight_mean > 0.0 && self.count < MAX_LOBES {
             self.lobes[self.count] = lobe;
             self.count += 1;
@@ -770,25 +790,30 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
 
     fn metal_lobe(
         &self,
-        m: &MetalData<S>,
+        m: &'a MetalData<S>,
         weight: S,
         mix: f32,
         alpha: f32,
         coupled: bool,
-    ) -> ActiveLobe<S> {
+    ) -> ActiveLobe<'a, S> {
         ActiveLobe {
             shape: Shape::Ggx(alpha),
             fresnel: m.fresnel.with_mix(mix),
             weight,
             weight_mean: weight.mean(),
             coupled,
-            albedo: AlbedoRef::Metal(mix),
+            albedo: AlbedoRef {
+                exposed: &m.e_mean_exp,
+                buried: &m.e_mean_bur,
+                mix,
+            },
         }
     }
 
     /// No layer present: the substrate alone, identical for every coupling model.
     fn bare_substrate(&mut self) {
-        match &self.material.substrate {
+        let mat = self.material;
+        match &mat.substrate {
             SubstrateData::Diffuse(albedo) => self.diffuse = albedo.scale(FRAC_1_PI),
             SubstrateData::Conductor(m) => {
                 let lobe = self.metal_lobe(m, S::splat(1.0), 0.0, m.alpha, false);
@@ -798,14 +823,19 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     }
 
     fn top_lobe(&mut self, t: usize, wt: f32) {
-        let l = &self.material.layers[t];
+        let mat = self.material;
+        let l = &mat.layers[t];
         self.push(ActiveLobe {
             shape: l.shape,
             fresnel: l.fresnel.with_mix(0.0),
             weight: S::splat(wt),
             weight_mean: wt,
             coupled: false,
-            albedo: AlbedoRef::Layer(t, 0.0),
+            albedo: AlbedoRef {
+                exposed: &l.e_exp,
+                buried: &l.e_bur,
+                mix: 0.0,
+            },
         });
     }
 
@@ -814,7 +844,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         let wt = w[t];
         self.top_lobe(t, wt);
         self.exit_w = wt;
-        self.exit_layer = t;
+        self.exit_table = &mat.layers[t].e_exp;
         let top = &mat.layers[t];
         let e_bar = wt * top.mean_exp;
         let k2 = wt * top.k2;
@@ -838,7 +868,11 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
                     weight: p2.scale(wj),
                     weight_mean: p2.mean() * wj,
                     coupled: true,
-                    albedo: AlbedoRef::Layer(j, wa),
+                    albedo: AlbedoRef {
+                        exposed: &l.e_exp,
+                        buried: &l.e_bur,
+                        mix: wa,
+                    },
                 });
                 x = x.add(p2.scale(c));
                 p = p.scale(1.0 - r);
@@ -911,7 +945,11 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
                         weight: t2.scale(w[j]),
                         weight_mean: ratio * w[j],
                         coupled: false,
-                        albedo: AlbedoRef::Layer(j, 0.0),
+                        albedo: AlbedoRef {
+                            exposed: &l.e_exp,
+                            buried: &l.e_bur,
+                            mix: 0.0,
+                        },
                     });
                 }
             }
@@ -941,7 +979,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     #[inline]
     fn exit(&self, mu: f32) -> f32 {
         if self.exit_w > 0.0 {
-            1.0 - self.exit_w * self.material.layers[self.exit_layer].e_exp.lookup(mu)
+            1.0 - self.exit_w * self.exit_table.lookup(mu)
         } else {
             1.0
         }
@@ -951,32 +989,10 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     /// their sum.
     #[inline]
     fn selection(&self, wo: Vec3, xo: f32) -> ([f32; MAX_LOBES + 1], f32) {
-        let mat = self.material;
         let mut p = [0.0f32; MAX_LOBES + 1];
         let mut total = 0.0;
         for (k, l) in self.lobes[..self.count].iter().enumerate() {
-            let e = match l.albedo {
-                AlbedoRef::Layer(i, m) => {
-                    let d = &mat.layers[i];
-                    let a = d.e_exp.lookup(wo.z);
-                    if m > 0.0 {
-                        a + m * (d.e_bur.lookup(wo.z) - a)
-                    } else {
-                        a
-                    }
-                }
-                AlbedoRef::Metal(m) => match &mat.substrate {
-                    SubstrateData::Conductor(md) => {
-                        let a = md.e_mean_exp.lookup(wo.z);
-                        if m > 0.0 {
-                            a + m * (md.e_mean_bur.lookup(wo.z) - a)
-                        } else {
-                            a
-                        }
-                    }
-                    SubstrateData::Diffuse(_) => 0.0,
-                },
-            };
+            let e = l.albedo.lookup(wo.z);
             // A small floor keeps every active lobe sampleable even where its table is ~0.
             let v = l.weight_mean * (e.max(0.0) + 1e-4) * if l.coupled { xo } else { 1.0 };
             p[k] = v;
