@@ -13,6 +13,8 @@ pub mod bake;
 pub mod camera;
 pub mod error;
 pub mod geometry;
+pub mod pipeline;
+pub mod render;
 pub mod rng;
 pub mod scene;
 

@@ -1,0 +1,250 @@
+//! The film: a linear-RGB image the integrator fills, and its PNG (sRGB) and EXR (linear)
+//! files, both written atomically.
+//!
+//! PNGs are what people look at, so they are clamped to `[0, 1]` after an exposure scale and
+//! sRGB-encoded (IEC 61966-2-1). EXRs keep the linear radiance in 32-bit floats, unclamped, with
+//! channels `R`, `G`, `B`.
+
+use std::path::Path;
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+
+/// A `width x height` linear-RGB image, row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    width: u32,
+    height: u32,
+    pixels: Vec<Vec3>,
+}
+
+impl Film {
+    /// A black film.
+    #[must_use]
+    pub fn new(width: u32, height: u32) -> Self {
+        Film {
+            width,
+            height,
+            pixels: vec![Vec3::ZERO; width as usize * height as usize],
+        }
+    }
+
+    /// A film from row-major pixels; errors if the count is not `width * height`.
+    pub fn from_pixels(width: u32, height: u32, pixels: Vec<Vec3>) -> Result<Self> {
+        if pixels.len() != width as usize * height as usize {
+            return Err(Error::invalid(
+                "film",
+                format!("{} pixels for a {width}x{height} image", pixels.len()),
+            ));
+        }
+        Ok(Film {
+            width,
+            height,
+            pixels,
+        })
+    }
+
+    /// Width in pixels.
+    #[inline]
+    #[must_use]
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    #[inline]
+    #[must_use]
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Pixel `(x, y)`.
+    #[inline]
+    #[must_use]
+    pub fn get(&self, x: u32, y: u32) -> Vec3 {
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// All pixels, row-major.
+    #[inline]
+    #[must_use]
+    pub fn pixels(&self) -> &[Vec3] {
+        &self.pixels
+    }
+
+    /// The mean of all pixels.
+    #[must_use]
+    pub fn mean(&self) -> Vec3 {
+        let sum: glam::DVec3 = self.pixels.iter().map(|p| p.as_dvec3()).sum();
+        (sum / self.pixels.len().max(1) as f64).as_vec3()
+    }
+
+    /// sRGB-encoded 8-bit RGB bytes after multiplying by `exposure` and clamping to `[0, 1]`.
+    #[must_use]
+    pub fn to_srgb8(&self, exposure: f32) -> Vec<u8> {
+        self.pixels
+            .iter()
+            .flat_map(|p| (*p * exposure).to_array().map(encode_srgb8))
+            .collect()
+    }
+
+    /// Writes an sRGB PNG (see [`Film::to_srgb8`]) atomically.
+    pub fn write_png(&self, path: &Path, exposure: f32) -> Result<()> {
+        let bytes = self.to_srgb8(exposure);
+        write_rgb8_png(path, self.width, self.height, &bytes)
+    }
+
+    /// Writes a linear 32-bit float EXR with channels R, G, B, atomically.
+    pub fn write_exr(&self, path: &Path) -> Result<()> {
+        use exr::prelude::*;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let pixels = &self.pixels;
+        write_atomically(path, |tmp| {
+            let image = Image::from_channels(
+                (w, h),
+                SpecificChannels::rgb(|pos: Vec2<usize>| {
+                    let p = pixels[pos.y() * w + pos.x()];
+                    (p.x, p.y, p.z)
+                }),
+            );
+            image
+                .write()
+                .to_file(tmp)
+                .map_err(|e| write_error(path, format!("writing EXR: {e}")))
+        })
+    }
+}
+
+/// An output failure on `path`, as an [`Error::Io`].
+fn write_error(path: &Path, message: impl Into<String>) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(message.into()),
+    }
+}
+
+/// Linear `[0, 1]` -> sRGB-encoded byte (the IEC 61966-2-1 transfer function), NaN -> 0.
+#[inline]
+#[must_use]
+pub fn encode_srgb8(linear: f32) -> u8 {
+    let c = if linear.is_nan() {
+        0.0
+    } else {
+        linear.clamp(0.0, 1.0)
+    };
+    let s = if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Writes 8-bit RGB bytes as a PNG, atomically.
+pub fn write_rgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    if rgb.len() != width as usize * height as usize * 3 {
+        return Err(Error::invalid(
+            "image",
+            format!("{} bytes for a {width}x{height} RGB image", rgb.len()),
+        ));
+    }
+    write_atomically(path, |tmp| {
+        image::save_buffer_with_format(
+            tmp,
+            rgb,
+            width,
+            height,
+            image::ColorType::Rgb8,
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| write_error(path, format!("writing PNG: {e}")))
+    })
+}
+
+/// Runs `write` on a temporary file beside `path`, then renames it over `path`, so that a
+/// crash or error never leaves a half-written file under the final name.
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| write_error(path, "not a file path"))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".tmp-{}", std::process::id()));
+    // Keep the real extension last: the image writers pick the format from it.
+    if let Some(ext) = path.extension() {
+        tmp_name.push(".");
+        tmp_name.push(ext);
+    }
+    let tmp = dir.join(tmp_name);
+    let result = write(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path)
+            .map_err(|e| write_error(path, format!("renaming into place: {e}")))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_encoding_matches_the_standard() {
+        // IEC 61966-2-1 reference points: 0 -> 0, 1 -> 255, 0.5 linear -> 0.7354 -> 188,
+        // 0.0031308 (the knee) -> 0.04045 -> 10.
+        assert_eq!(encode_srgb8(0.0), 0);
+        assert_eq!(encode_srgb8(1.0), 255);
+        assert_eq!(encode_srgb8(0.5), 188);
+        assert_eq!(encode_srgb8(0.003_130_8), 10);
+        assert_eq!(encode_srgb8(f32::NAN), 0);
+        assert_eq!(encode_srgb8(7.0), 255);
+    }
+
+    #[test]
+    fn png_and_exr_round_trip() {
+        let dir = std::env::temp_dir().join(format!("patina-film-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let film = Film::from_pixels(
+            2,
+            1,
+            vec![Vec3::new(0.25, 0.5, 1.0), Vec3::new(2.0, 0.0, 0.125)],
+        )
+        .unwrap();
+        let png = dir.join("a.png");
+        film.write_png(&png, 1.0).unwrap();
+        let back = image::open(&png).unwrap().to_rgb8();
+        assert_eq!(back.as_raw().as_slice(), film.to_srgb8(1.0).as_slice());
+
+        let exr_path = dir.join("a.exr");
+        film.write_exr(&exr_path).unwrap();
+        let img = exr::prelude::read_first_rgba_layer_from_file(
+            &exr_path,
+            |res, _| vec![[0.0f32; 3]; res.width() * res.height()],
+            |px: &mut Vec<[f32; 3]>, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                px[pos.y() * 2 + pos.x()] = [r, g, b];
+            },
+        )
+        .unwrap();
+        assert_eq!(img.layer_data.channel_data.pixels[1], [2.0, 0.0, 0.125]);
+        // No temporary files left behind.
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .collect();
+        assert!(leftovers.is_empty());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn wrong_pixel_count_is_an_error() {
+        assert!(Film::from_pixels(2, 2, vec![Vec3::ZERO; 3]).is_err());
+    }
+}

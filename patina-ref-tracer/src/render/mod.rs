@@ -1,0 +1,286 @@
+//! Rendering: a path tracer over a [`World`], parallel over image tiles.
+//!
+//! [`render`] traces `spp` paths per pixel with [`integrator::radiance`] and averages them into a
+//! [`Film`]. Every random number of a sample is keyed by (seed, pixel, sample index), and each
+//! pixel is computed by exactly one task, so the image is bit-identical for any number of
+//! threads. Tiles of 16x16 pixels keep the rayon tasks large enough to be cheap and small enough
+//! to balance.
+
+pub mod film;
+pub mod integrator;
+pub mod light;
+pub mod material;
+pub mod sheet;
+
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::geometry::World;
+use crate::rng::SampleRng;
+
+pub use film::Film;
+pub use light::Light;
+pub use material::{LayerThickness, MapSpace, SurfaceMaterial};
+
+/// Side of the square tiles the image is split into.
+const TILE: u32 = 16;
+
+/// Everything a render reads.
+#[derive(Clone, Copy)]
+pub struct RenderInput<'a> {
+    /// The geometry.
+    pub world: &'a World,
+    /// The camera.
+    pub camera: &'a Camera,
+    /// Point and directional lights.
+    pub lights: &'a [Light],
+    /// Constant sky radiance (zero for none).
+    pub sky: Vec3,
+    /// One material per world object, in object order.
+    pub materials: &'a [SurfaceMaterial],
+    /// Maximum number of scattering events per path (1 = direct light only).
+    pub max_depth: u32,
+}
+
+/// How many samples, and the seed they are keyed by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderSettings {
+    /// Paths per pixel.
+    pub spp: u32,
+    /// Seed of every random number.
+    pub seed: u64,
+}
+
+/// What a render did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderStats {
+    /// Rays traced (camera, bounce and shadow rays).
+    pub rays: u64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Samples whose radiance was not finite and was dropped (0 for a correct BSDF).
+    pub dropped_samples: u64,
+}
+
+impl RenderStats {
+    /// Millions of rays per second.
+    #[must_use]
+    pub fn mrays_per_second(&self) -> f64 {
+        self.rays as f64 / self.seconds.max(1e-9) / 1e6
+    }
+}
+
+/// Renders the image; `progress(done, total)` is called as tiles finish (from worker threads).
+pub fn render(
+    input: &RenderInput<'_>,
+    settings: RenderSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<(Film, RenderStats)> {
+    if input.materials.len() != input.world.object_count() {
+        return Err(Error::invalid(
+            "materials",
+            format!(
+                "{} materials for {} objects",
+                input.materials.len(),
+                input.world.object_count()
+            ),
+        ));
+    }
+    if settings.spp == 0 {
+        return Err(Error::invalid("spp", "must be at least 1"));
+    }
+    let start = Instant::now();
+    let (w, h) = (input.camera.width(), input.camera.height());
+    let tiles_x = w.div_ceil(TILE);
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
+        .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
+        .collect();
+    let done = AtomicUsize::new(0);
+    let rays = AtomicU64::new(0);
+    let dropped = AtomicU64::new(0);
+    let rendered: Vec<Vec<(u32, u32, Vec3)>> = tiles
+        .par_iter()
+        .map(|&(tx, ty)| {
+            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            let (mut tile_rays, mut tile_dropped) = (0u64, 0u64);
+            for y in ty * TILE..((ty + 1) * TILE).min(h) {
+                for x in tx * TILE..((tx + 1) * TILE).min(w) {
+                    let (c, r, d) = render_pixel(input, settings, x, y);
+                    tile_rays += r;
+                    tile_dropped += d;
+                    out.push((x, y, c));
+                }
+            }
+            rays.fetch_add(tile_rays, Ordering::Relaxed);
+            dropped.fetch_add(tile_dropped, Ordering::Relaxed);
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, tiles.len());
+            out
+        })
+        .collect();
+    let mut pixels = vec![Vec3::ZERO; w as usize * h as usize];
+    for (x, y, c) in rendered.into_iter().flatten() {
+        pixels[y as usize * w as usize + x as usize] = c;
+    }
+    let stats = RenderStats {
+        rays: rays.into_inner(),
+        seconds: start.elapsed().as_secs_f64(),
+        dropped_samples: dropped.into_inner(),
+    };
+    Ok((Film::from_pixels(w, h, pixels)?, stats))
+}
+
+/// The mean radiance of pixel `(x, y)`, the rays it took, and how many samples were dropped.
+fn render_pixel(
+    input: &RenderInput<'_>,
+    settings: RenderSettings,
+    x: u32,
+    y: u32,
+) -> (Vec3, u64, u64) {
+    let pixel = u64::from(y) * u64::from(input.camera.width()) + u64::from(x);
+    let mut sum = Vec3::ZERO;
+    let (mut rays, mut dropped) = (0u64, 0u64);
+    for s in 0..settings.spp {
+        let mut rng = SampleRng::new(settings.seed, pixel, u64::from(s));
+        let [jx, jy] = rng.next_2d();
+        let ray = input.camera.ray(x as f32 + jx, y as f32 + jy);
+        let (l, r) = integrator::radiance(input, ray, &mut rng);
+        rays += r;
+        if l.is_finite() && l.min_element() >= 0.0 {
+            sum += l;
+        } else {
+            dropped += 1;
+        }
+    }
+    (sum / settings.spp as f32, rays, dropped)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Sphere, WorldBuilder};
+    use patina_core::bsdf::{LayeredMaterial, SpecularCoupling, Substrate};
+
+    fn sphere_scene(albedo: f32) -> (World, Camera, Vec<SurfaceMaterial>) {
+        let mut b = WorldBuilder::new();
+        b.add_sphere(Sphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+        });
+        let world = b.build();
+        let camera =
+            Camera::new(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, Vec3::Y, 30.0, 24, 24).unwrap();
+        let white = LayeredMaterial::new(
+            Substrate::Diffuse {
+                albedo: Vec3::splat(albedo),
+            },
+            &[],
+            SpecularCoupling::Physical,
+        )
+        .unwrap();
+        (world, camera, vec![SurfaceMaterial::bare(white)])
+    }
+
+    /// A convex Lambertian object under a constant sky L never sees itself, so every point
+    /// reflects exactly albedo * L in every direction: the analytic answer for each pixel.
+    #[test]
+    fn diffuse_sphere_under_constant_sky_renders_albedo_times_sky() {
+        let sky = Vec3::new(0.8, 1.0, 1.2);
+        for albedo in [1.0, 0.5] {
+            let (world, camera, materials) = sphere_scene(albedo);
+            let input = RenderInput {
+                world: &world,
+                camera: &camera,
+                lights: &[],
+                sky,
+                materials: &materials,
+                max_depth: 3,
+            };
+            let (film, stats) =
+                render(&input, RenderSettings { spp: 64, seed: 3 }, &|_, _| {}).unwrap();
+            assert_eq!(stats.dropped_samples, 0);
+            // The central 6x6 pixels lie on the sphere (it spans ~14 px of the 24 px image).
+            let mut sum = Vec3::ZERO;
+            for y in 9..15 {
+                for x in 9..15 {
+                    sum += film.get(x, y);
+                }
+            }
+            let mean = sum / 36.0;
+            let expected = sky * albedo;
+            // MIS between sky and BSDF sampling; 36 px x 64 spp: 1% is ~4 standard errors.
+            assert!(
+                (mean - expected).abs().max_element() < 0.01 * expected.max_element(),
+                "albedo {albedo}: {mean} vs {expected}"
+            );
+            // The background sees the sky directly.
+            assert!((film.get(0, 0) - sky).abs().max_element() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn images_are_identical_for_any_thread_count() {
+        let (world, camera, materials) = sphere_scene(0.7);
+        let lights = [Light::directional(Vec3::new(1.0, 1.0, 1.0), Vec3::ONE).unwrap()];
+        let input = RenderInput {
+            world: &world,
+            camera: &camera,
+            lights: &lights,
+            sky: Vec3::splat(0.3),
+            materials: &materials,
+            max_depth: 3,
+        };
+        let settings = RenderSettings { spp: 4, seed: 9 };
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let three = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let a = one.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
+        let b = three.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_lit_diffuse_point_matches_lambert() {
+        // A sun straight above a white-ish floor: L = albedo/pi * E * cos(0).
+        let mut b = WorldBuilder::new();
+        b.add_plane(crate::geometry::Plane {
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        });
+        let world = b.build();
+        let camera =
+            Camera::new(Vec3::new(0.0, 2.0, 0.0), Vec3::ZERO, Vec3::Z, 20.0, 8, 8).unwrap();
+        let m = LayeredMaterial::new(
+            Substrate::Diffuse {
+                albedo: Vec3::splat(0.6),
+            },
+            &[],
+            SpecularCoupling::Physical,
+        )
+        .unwrap();
+        let materials = vec![SurfaceMaterial::bare(m)];
+        let lights = [Light::directional(Vec3::Y, Vec3::splat(2.0)).unwrap()];
+        let input = RenderInput {
+            world: &world,
+            camera: &camera,
+            lights: &lights,
+            sky: Vec3::ZERO,
+            materials: &materials,
+            max_depth: 1,
+        };
+        let (film, _) = render(&input, RenderSettings { spp: 1, seed: 0 }, &|_, _| {}).unwrap();
+        let expected = 0.6 / core::f32::consts::PI * 2.0;
+        for p in film.pixels() {
+            assert!((p.x - expected).abs() < 1e-4, "{p} vs {expected}");
+        }
+    }
+}
