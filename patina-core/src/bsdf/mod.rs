@@ -8,7 +8,7 @@
 //! coefficients and an [`Interface`] on its top surface (a GGX or Phong lobe with a dielectric
 //! or Schlick Fresnel term), over a [`Substrate`] (a diffuse albedo, or a conductor with a
 //! complex index of refraction and GGX roughness), and a [`SpecularCoupling`]. Building it
-//! tabulates the lobes' directional albedos (see `albedo.rs`), a few milliseconds of work.
+//! tabulates the lobes' directional albedos (see `albedo.rs`): 15-40 ms in release, once.
 //! [`LayeredMaterial::at`] then instantiates a [`LayeredBsdf`] for one shading point from the
 //! layer thicknesses there (µm, bottom first): a few Kubelka-Munk layers and compositions, no
 //! allocation, no table building.
