@@ -11,17 +11,15 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::sync::Mutex;
 
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
-use patina_ref_tracer::bake::Progress;
 use patina_ref_tracer::error::{Error, Result};
-use patina_ref_tracer::pipeline::{self, AgedMaps};
-use patina_ref_tracer::render::sheet::contact_sheet;
-use patina_ref_tracer::render::{Film, RenderSettings, RenderStats};
-use patina_ref_tracer::scene::{self, BakedGeometry, Scene};
+use patina_ref_tracer::pipeline::{self, AgedMaps, StageTiming};
+use patina_ref_tracer::render::{RenderSettings, RenderStats};
+use patina_ref_tracer::scene::{self, Scene};
 
 #[derive(Parser)]
 #[command(
@@ -88,40 +86,39 @@ fn main() -> ExitCode {
     }
 }
 
-/// Timings of one stage for the closing line.
-struct Stage {
-    name: String,
-    rays: u64,
-    seconds: f64,
+/// One progress bar per stage label, created on first use.
+struct Bars {
+    multi: MultiProgress,
+    bars: Mutex<Vec<(String, ProgressBar)>>,
 }
 
-impl Stage {
-    fn line(stages: &[Stage]) -> String {
-        stages
-            .iter()
-            .map(|s| {
-                format!(
-                    "{}: {} rays, {:.2} s, {:.1} Mrays/s",
-                    s.name,
-                    s.rays,
-                    s.seconds,
-                    s.rays as f64 / s.seconds.max(1e-9) / 1e6
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
+impl Bars {
+    fn new() -> Self {
+        Bars {
+            multi: MultiProgress::new(),
+            bars: Mutex::new(Vec::new()),
+        }
     }
-}
 
-fn bar(len: usize, what: &str) -> ProgressBar {
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} {elapsed_precise}")
-            .expect("the template is valid")
-            .progress_chars("=> "),
-    );
-    b.set_prefix(what.to_string());
-    b
+    fn update(&self, label: &str, done: usize, total: usize) {
+        let mut bars = self.bars.lock().unwrap_or_else(|e| e.into_inner());
+        if !bars.iter().any(|(l, _)| l == label) {
+            let b = self.multi.add(ProgressBar::new(total as u64));
+            b.set_style(
+                ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} {elapsed}")
+                    .expect("the template is valid")
+                    .progress_chars("=> "),
+            );
+            b.set_prefix(label.to_string());
+            bars.push((label.to_string(), b));
+        }
+        let (_, b) = bars.iter().find(|(l, _)| l == label).expect("just added");
+        b.set_length(total as u64);
+        b.set_position(done as u64);
+        if done == total {
+            b.finish();
+        }
+    }
 }
 
 fn default_output(scene: &Path) -> PathBuf {
@@ -145,10 +142,12 @@ fn run(command: Command) -> Result<()> {
             let out = output.unwrap_or_else(|| default_output(&scene));
             create_dir(&out)?;
             let world = s.build_world();
-            let (baked, stage) = bake(&s, &world)?;
-            write_geometry(&baked, &s, &out)?;
+            let bars = Bars::new();
+            let (baked, stage) =
+                pipeline::bake_timed(&s, &world, &|d, t| bars.update("bake", d, t))?;
+            pipeline::write_geometry(&baked, &s, &out)?;
             println!("maps in {}", out.display());
-            println!("{}", Stage::line(&[stage]));
+            println!("{}", StageTiming::summary(&[stage]));
             Ok(())
         }
         Command::Render {
@@ -164,22 +163,36 @@ fn run(command: Command) -> Result<()> {
             }
             let world = s.build_world();
             let camera = s.camera.camera()?;
+            let bars = Bars::new();
             let mut stages = Vec::new();
             let aged = match years {
                 Some(y) => {
-                    let (baked, stage) = bake(&s, &world)?;
+                    let (baked, stage) =
+                        pipeline::bake_timed(&s, &world, &|d, t| bars.update("bake", d, t))?;
                     stages.push(stage);
                     pipeline::age(&s, &baked, y)?
                 }
                 None => AgedMaps::None,
             };
             let materials = pipeline::surface_materials(&s, &camera, &aged)?;
-            let settings = settings(&s, spp);
-            let (film, stats) = render(&s, &world, &camera, &materials, settings, "render")?;
-            stages.push(stage_of("render", &stats));
-            write_film(&film, &out)?;
+            let settings = RenderSettings {
+                spp: spp.unwrap_or(s.render.spp),
+                seed: s.render.seed,
+            };
+            let (film, stats) =
+                pipeline::render_scene(&s, &world, &camera, &materials, settings, &|d, t| {
+                    bars.update("render", d, t)
+                })?;
+            warn_dropped(&stats);
+            stages.push(StageTiming {
+                name: "render".into(),
+                rays: stats.rays,
+                seconds: stats.seconds,
+            });
+            film.write_png(&out, 1.0)?;
+            film.write_exr(&out.with_extension("exr"))?;
             println!("image: {}", out.display());
-            println!("{}", Stage::line(&stages));
+            println!("{}", StageTiming::summary(&stages));
             Ok(())
         }
         Command::Age {
@@ -209,211 +222,34 @@ fn run(command: Command) -> Result<()> {
                     }
                 };
             }
-            if let Some(bad) = aging.years.iter().find(|y| !(y.is_finite() && **y >= 0.0)) {
-                return Err(Error::invalid(
-                    "years",
-                    format!("ages must be finite and >= 0, got {bad}"),
-                ));
+            if let Some(spp) = spp {
+                s.render.spp = spp;
             }
-            let years = aging.years.clone();
             let out = output.unwrap_or_else(|| default_output(&scene));
-            create_dir(&out)?;
-            let world = s.build_world();
-            let camera = s.camera.camera()?;
-            let (baked, bake_stage) = bake(&s, &world)?;
-            write_geometry(&baked, &s, &out)?;
-            let settings = settings(&s, spp);
-            let mut stages = vec![bake_stage];
-            let (mut render_rays, mut render_seconds, mut age_seconds) = (0u64, 0f64, 0f64);
-            let mut frames = Vec::new();
-            for &y in &years {
-                let t = Instant::now();
-                let aged = pipeline::age(&s, &baked, y)?;
-                age_seconds += t.elapsed().as_secs_f64();
-                write_aged(&aged, &out, y)?;
-                let materials = pipeline::surface_materials(&s, &camera, &aged)?;
-                let (film, stats) = render(
-                    &s,
-                    &world,
-                    &camera,
-                    &materials,
-                    settings,
-                    &format!("{y} years"),
-                )?;
-                render_rays += stats.rays;
-                render_seconds += stats.seconds;
-                let path = out.join(format!("age_{}.png", years_label(y)));
-                write_film(&film, &path)?;
-                frames.push((film.to_srgb8(1.0), format!("{} YEARS", years_label(y))));
-            }
-            let (w, h) = (camera.width(), camera.height());
-            let env = s.aging.as_ref().map_or("", |a| env_name(a.environment));
-            let sheet = contact_sheet(
-                &frames,
-                w,
-                h,
-                frames.len().min(6) as u32,
-                &format!("COPPER AGING, {env}"),
-                "3D SCAN BY GEOFFREY MARCHAL (CC BY 4.0)",
-            )?;
-            let sheet_path = out.join("contact_sheet.png");
-            sheet.write_png(&sheet_path)?;
-            stages.push(Stage {
-                name: "age".into(),
-                rays: 0,
-                seconds: age_seconds,
-            });
-            stages.push(Stage {
-                name: "render".into(),
-                rays: render_rays,
-                seconds: render_seconds,
-            });
-            println!("frames, maps and contact sheet in {}", out.display());
-            println!("{}", Stage::line(&stages));
+            let bars = Bars::new();
+            let report = pipeline::age_and_render(&s, &out, CREDIT, &|label, d, t| {
+                bars.update(label, d, t)
+            })?;
+            println!(
+                "{} frames, thickness maps and {} in {}",
+                report.frames.len(),
+                report.contact_sheet.display(),
+                out.display()
+            );
+            println!("{}", StageTiming::summary(&report.stages));
             Ok(())
         }
     }
 }
 
-fn env_name(e: scene::Environment) -> &'static str {
-    match e {
-        scene::Environment::Urban => "URBAN",
-        scene::Environment::Marine => "MARINE",
-        scene::Environment::Rural => "RURAL",
-    }
-}
+/// The credit every image of the bundled statues must carry.
+const CREDIT: &str = "3D SCAN BY GEOFFREY MARCHAL (CC BY 4.0)";
 
-/// `5` for 5.0, `2.5` for 2.5.
-fn years_label(y: f32) -> String {
-    if y.fract() == 0.0 {
-        format!("{y:.0}")
-    } else {
-        format!("{y}")
-    }
-}
-
-fn settings(s: &Scene, spp: Option<u32>) -> RenderSettings {
-    RenderSettings {
-        spp: spp.unwrap_or(s.render.spp),
-        seed: s.render.seed,
-    }
-}
-
-fn stage_of(name: &str, stats: &RenderStats) -> Stage {
-    Stage {
-        name: name.into(),
-        rays: stats.rays,
-        seconds: stats.seconds,
-    }
-}
-
-fn bake(s: &Scene, world: &patina_ref_tracer::geometry::World) -> Result<(BakedGeometry, Stage)> {
-    let start = Instant::now();
-    let b = bar(0, "bake");
-    let progress = |done: usize, total: usize| {
-        b.set_length(total as u64);
-        b.set_position(done as u64);
-    };
-    let progress: Progress<'_> = &progress;
-    let baked = s.bake_geometry(world, progress)?;
-    b.finish_and_clear();
-    let rays_per_point = u64::from(s.aging.as_ref().map_or(0, |a| a.exposure_rays));
-    let covered: u64 = match &baked {
-        BakedGeometry::Screen(g) => count_covered(g),
-        BakedGeometry::Texture(v) => v.iter().map(|(_, g)| count_covered(g)).sum(),
-    };
-    Ok((
-        baked,
-        Stage {
-            name: "bake".into(),
-            rays: covered * rays_per_point,
-            seconds: start.elapsed().as_secs_f64(),
-        },
-    ))
-}
-
-fn count_covered(g: &patina_maps::GeomMaps) -> u64 {
-    g.coverage.as_slice().iter().filter(|&&c| c).count() as u64
-}
-
-fn render(
-    s: &Scene,
-    world: &patina_ref_tracer::geometry::World,
-    camera: &patina_ref_tracer::Camera,
-    materials: &[patina_ref_tracer::render::SurfaceMaterial],
-    settings: RenderSettings,
-    label: &str,
-) -> Result<(Film, RenderStats)> {
-    let b = bar(0, label);
-    let progress = |done: usize, total: usize| {
-        b.set_length(total as u64);
-        b.set_position(done as u64);
-    };
-    let r = pipeline::render_scene(s, world, camera, materials, settings, &progress);
-    b.finish_and_clear();
-    let (film, stats) = r?;
+fn warn_dropped(stats: &RenderStats) {
     if stats.dropped_samples > 0 {
         eprintln!(
             "patina: warning: {} samples had non-finite radiance and were dropped",
             stats.dropped_samples
         );
-    }
-    Ok((film, stats))
-}
-
-fn write_film(film: &Film, png: &Path) -> Result<()> {
-    film.write_png(png, 1.0)?;
-    film.write_exr(&png.with_extension("exr"))
-}
-
-fn maps_error(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Io {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
-    }
-}
-
-fn write_geometry(baked: &BakedGeometry, s: &Scene, out: &Path) -> Result<()> {
-    let write = |g: &patina_maps::GeomMaps, stem: String| -> Result<()> {
-        let exr = out.join(format!("{stem}.exr"));
-        patina_maps::io::write_geom_maps_exr(&exr, g).map_err(|e| maps_error(&exr, e))?;
-        for (name, map, lo, hi) in [
-            ("incline", &g.incline, -1.0, 1.0),
-            ("exposure", &g.exposure, 0.0, 1.0),
-        ] {
-            let png = out.join(format!("{stem}_{name}.png"));
-            patina_maps::io::write_false_colour_png(&png, map, lo, hi, Some(&g.coverage))
-                .map_err(|e| maps_error(&png, e))?;
-        }
-        Ok(())
-    };
-    match baked {
-        BakedGeometry::Screen(g) => write(g, "geometry_screen".into()),
-        BakedGeometry::Texture(v) => {
-            for (o, g) in v {
-                write(g, format!("geometry_{}", s.objects[*o].name))?;
-            }
-            Ok(())
-        }
-    }
-}
-
-fn write_aged(aged: &AgedMaps, out: &Path, years: f32) -> Result<()> {
-    let write = |a: &pipeline::AgedLayers, stem: String| -> Result<()> {
-        let exr = out.join(format!("{stem}.exr"));
-        let names: Vec<&str> = a.minerals.iter().map(|m| m.name()).collect();
-        patina_maps::io::write_layer_maps_exr(&exr, &a.maps, &names)
-            .map_err(|e| maps_error(&exr, e))
-    };
-    let label = years_label(years);
-    match aged {
-        AgedMaps::None => Ok(()),
-        AgedMaps::Screen(a) => write(a, format!("thickness_screen_{label}y")),
-        AgedMaps::Texture(v) => {
-            for (o, a) in v {
-                write(a, format!("thickness_object{o}_{label}y"))?;
-            }
-            Ok(())
-        }
     }
 }

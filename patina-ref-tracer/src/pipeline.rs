@@ -8,18 +8,20 @@
 //!
 //! Each step is callable alone; the `patina age` command runs them all.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::time::Instant;
 
 use glam::Vec3;
 use patina_core::bsdf::{self, LayeredMaterial, SpecularCoupling};
 use patina_core::materials::{self, Preset};
-use patina_maps::{Aged, LayerMaps, Mineral};
+use patina_maps::{Aged, GeomMaps, LayerMaps, Mineral};
 
 use crate::bake::Progress;
 use crate::camera::Camera;
 use crate::error::{Error, Location, Result};
 use crate::geometry::World;
+use crate::render::sheet::contact_sheet;
 use crate::render::{
     self, Film, LayerThickness, MapSpace, RenderInput, RenderSettings, RenderStats, SurfaceMaterial,
 };
@@ -341,4 +343,223 @@ pub fn render_scene(
         max_depth: scene.render.max_depth,
     };
     render::render(&input, settings, progress)
+}
+
+/// Wall-clock time and rays of one pipeline stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageTiming {
+    /// Stage name (`bake`, `age`, `render`).
+    pub name: String,
+    /// Rays traced (0 for stages that trace none).
+    pub rays: u64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+impl StageTiming {
+    /// One line: `bake: N rays, S s, M Mrays/s; ...`.
+    #[must_use]
+    pub fn summary(stages: &[StageTiming]) -> String {
+        stages
+            .iter()
+            .map(|s| {
+                format!(
+                    "{}: {} rays, {:.2} s, {:.1} Mrays/s",
+                    s.name,
+                    s.rays,
+                    s.seconds,
+                    s.rays as f64 / s.seconds.max(1e-9) / 1e6
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+}
+
+/// What [`age_and_render`] wrote and how long it took.
+#[derive(Clone, Debug)]
+pub struct AgingReport {
+    /// One PNG per age (an EXR beside each).
+    pub frames: Vec<PathBuf>,
+    /// The labelled contact sheet.
+    pub contact_sheet: PathBuf,
+    /// Timings of the bake, aging and render stages.
+    pub stages: Vec<StageTiming>,
+}
+
+/// Progress of a long pipeline: `(stage label, done, total)`, called from worker threads.
+pub type PipelineProgress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
+
+/// Bakes once, then ages and renders every age of the scene's `[aging]` table, writing under
+/// `out`: the geometry maps (EXR and false-colour PNGs), per age the thickness maps (EXR) and
+/// the frame (PNG + EXR), and a labelled contact sheet crediting `credit`.
+pub fn age_and_render(
+    scene: &Scene,
+    out: &Path,
+    credit: &str,
+    progress: PipelineProgress<'_>,
+) -> Result<AgingReport> {
+    let aging = scene
+        .aging
+        .as_ref()
+        .ok_or_else(|| Error::invalid("aging", format!("{} has no [aging] table", scene.path.display())))?;
+    if let Some(bad) = aging.years.iter().find(|y| !(y.is_finite() && **y >= 0.0)) {
+        return Err(Error::invalid(
+            "years",
+            format!("ages must be finite and >= 0, got {bad}"),
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(|source| Error::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let world = scene.build_world();
+    let camera = scene.camera.camera()?;
+    let (baked, bake_stage) = bake_timed(scene, &world, &|d, t| progress("bake", d, t))?;
+    write_geometry(&baked, scene, out)?;
+    let settings = RenderSettings {
+        spp: scene.render.spp,
+        seed: scene.render.seed,
+    };
+    let (mut render_rays, mut render_seconds, mut age_seconds) = (0u64, 0f64, 0f64);
+    let mut frames = Vec::new();
+    let mut thumbnails = Vec::new();
+    for &y in &aging.years {
+        let t = Instant::now();
+        let aged = age(scene, &baked, y)?;
+        age_seconds += t.elapsed().as_secs_f64();
+        write_aged(&aged, out, y)?;
+        let materials = surface_materials(scene, &camera, &aged)?;
+        let label = format!("{} years", years_label(y));
+        let (film, stats) = render_scene(scene, &world, &camera, &materials, settings, &|d, t| {
+            progress(&label, d, t)
+        })?;
+        render_rays += stats.rays;
+        render_seconds += stats.seconds;
+        let path = out.join(format!("age_{}.png", years_label(y)));
+        film.write_png(&path, 1.0)?;
+        film.write_exr(&path.with_extension("exr"))?;
+        frames.push(path);
+        thumbnails.push((film.to_srgb8(1.0), label.to_uppercase()));
+    }
+    let env = match aging.environment {
+        scene::Environment::Urban => "URBAN",
+        scene::Environment::Marine => "MARINE",
+        scene::Environment::Rural => "RURAL",
+    };
+    let sheet = contact_sheet(
+        &thumbnails,
+        camera.width(),
+        camera.height(),
+        thumbnails.len().min(6) as u32,
+        &format!("COPPER AGING, {env} AIR"),
+        credit,
+    )?;
+    let contact_sheet = out.join("contact_sheet.png");
+    sheet.write_png(&contact_sheet)?;
+    Ok(AgingReport {
+        frames,
+        contact_sheet,
+        stages: vec![
+            bake_stage,
+            StageTiming {
+                name: "age".into(),
+                rays: 0,
+                seconds: age_seconds,
+            },
+            StageTiming {
+                name: "render".into(),
+                rays: render_rays,
+                seconds: render_seconds,
+            },
+        ],
+    })
+}
+
+/// [`Scene::bake_geometry`] with its timing; the ray count is exposure rays per covered point.
+pub fn bake_timed(
+    scene: &Scene,
+    world: &World,
+    progress: Progress<'_>,
+) -> Result<(BakedGeometry, StageTiming)> {
+    let start = Instant::now();
+    let baked = scene.bake_geometry(world, progress)?;
+    let rays_per_point = u64::from(scene.aging.as_ref().map_or(0, |a| a.exposure_rays));
+    let covered = |g: &GeomMaps| g.coverage.as_slice().iter().filter(|&&c| c).count() as u64;
+    let points: u64 = match &baked {
+        BakedGeometry::Screen(g) => covered(g),
+        BakedGeometry::Texture(v) => v.iter().map(|(_, g)| covered(g)).sum(),
+    };
+    Ok((
+        baked,
+        StageTiming {
+            name: "bake".into(),
+            rays: points * rays_per_point,
+            seconds: start.elapsed().as_secs_f64(),
+        },
+    ))
+}
+
+/// `5` for 5.0, `2.5` for 2.5.
+#[must_use]
+pub fn years_label(y: f32) -> String {
+    if y.fract() == 0.0 {
+        format!("{y:.0}")
+    } else {
+        format!("{y}")
+    }
+}
+
+fn maps_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    }
+}
+
+/// Writes baked geometry maps under `out` (EXR plus false-colour incline/exposure PNGs).
+pub fn write_geometry(baked: &BakedGeometry, scene: &Scene, out: &Path) -> Result<()> {
+    let write = |g: &GeomMaps, stem: String| -> Result<()> {
+        let exr = out.join(format!("{stem}.exr"));
+        patina_maps::io::write_geom_maps_exr(&exr, g).map_err(|e| maps_error(&exr, e))?;
+        for (name, map, lo, hi) in [
+            ("incline", &g.incline, -1.0, 1.0),
+            ("exposure", &g.exposure, 0.0, 1.0),
+        ] {
+            let png = out.join(format!("{stem}_{name}.png"));
+            patina_maps::io::write_false_colour_png(&png, map, lo, hi, Some(&g.coverage))
+                .map_err(|e| maps_error(&png, e))?;
+        }
+        Ok(())
+    };
+    match baked {
+        BakedGeometry::Screen(g) => write(g, "geometry_screen".into()),
+        BakedGeometry::Texture(v) => {
+            for (o, g) in v {
+                write(g, format!("geometry_{}", scene.objects[*o].name))?;
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Writes the thickness maps of one age under `out` (one EXR per aged surface).
+pub fn write_aged(aged: &AgedMaps, out: &Path, years: f32) -> Result<()> {
+    let write = |a: &AgedLayers, stem: String| -> Result<()> {
+        let exr = out.join(format!("{stem}.exr"));
+        let names: Vec<&str> = a.minerals.iter().map(|m| m.name()).collect();
+        patina_maps::io::write_layer_maps_exr(&exr, &a.maps, &names)
+            .map_err(|e| maps_error(&exr, e))
+    };
+    let label = years_label(years);
+    match aged {
+        AgedMaps::None => Ok(()),
+        AgedMaps::Screen(a) => write(a, format!("thickness_screen_{label}y")),
+        AgedMaps::Texture(v) => {
+            for (o, a) in v {
+                write(a, format!("thickness_object{o}_{label}y"))?;
+            }
+            Ok(())
+        }
+    }
 }

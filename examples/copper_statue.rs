@@ -1,0 +1,247 @@
+//! Watch a copper statue age: the whole pipeline of Dorsey & Hanrahan (1996), end to end.
+//!
+//! ```sh
+//! cargo run --release --example copper_statue
+//! ```
+//!
+//! With no arguments this loads `examples/scenes/statue.toml` (Thorvaldsen's *Maria*, 3D scan
+//! by Geoffrey Marchal, CC BY 4.0), bakes the statue's texture-space incline and exposure maps
+//! once, ages the copper in urban air through 0, 1, 5, 20, 50 and 100 years, renders every age
+//! at 512x512 and writes the frames, the thickness maps (EXR) and a labelled contact sheet under
+//! `out/copper_statue/`.
+//!
+//! Options (all optional):
+//!
+//! ```text
+//! --resolution N      square image size in pixels            (512)
+//! --spp N             samples per pixel                      (8)
+//! --ages A,B,...      ages in years                          (0,1,5,20,50,100)
+//! --environment E     urban | marine | rural                 (urban)
+//! --mesh FILE.obj     another Y-up mesh with UVs, scaled to the statue's height
+//! --map-size N        texture-space map size in texels       (512)
+//! --out DIR           output folder                          (out/copper_statue)
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use patina::patina_maps::Environment as MapsEnvironment;
+use patina::patina_ref_tracer::geometry::{Mesh, Transform};
+use patina::patina_ref_tracer::pipeline::{self, StageTiming};
+use patina::patina_ref_tracer::scene::{
+    Coupling, Environment, Layer, LayeredMaterial, Material, Scene, Shape, Substrate, Thickness,
+};
+
+/// Everything the command line can change.
+struct Options {
+    resolution: u32,
+    spp: u32,
+    ages: Vec<f32>,
+    environment: Environment,
+    mesh: Option<PathBuf>,
+    map_size: usize,
+    out: PathBuf,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            resolution: 512,
+            spp: 8,
+            ages: vec![0.0, 1.0, 5.0, 20.0, 50.0, 100.0],
+            environment: Environment::Urban,
+            mesh: None,
+            map_size: 512,
+            out: PathBuf::from("out/copper_statue"),
+        }
+    }
+}
+
+fn parse_options() -> Result<Options, String> {
+    let mut o = Options::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(flag) = args.next() {
+        let mut value = || args.next().ok_or(format!("{flag} needs a value"));
+        let number = |v: String, what: &str| {
+            v.parse::<u32>()
+                .ok()
+                .filter(|&n| n > 0)
+                .ok_or(format!("{what} must be a positive whole number, got `{v}`"))
+        };
+        match flag.as_str() {
+            "--resolution" => o.resolution = number(value()?, "--resolution")?,
+            "--spp" => o.spp = number(value()?, "--spp")?,
+            "--map-size" => o.map_size = number(value()?, "--map-size")? as usize,
+            "--ages" => {
+                o.ages = value()?
+                    .split(',')
+                    .map(|a| {
+                        a.trim()
+                            .parse::<f32>()
+                            .ok()
+                            .filter(|y| y.is_finite() && *y >= 0.0)
+                            .ok_or(format!("--ages: `{a}` is not an age in years"))
+                    })
+                    .collect::<Result<_, _>>()?;
+            }
+            "--environment" => {
+                o.environment = match value()?.as_str() {
+                    "urban" => Environment::Urban,
+                    "marine" => Environment::Marine,
+                    "rural" => Environment::Rural,
+                    other => return Err(format!("--environment: `{other}` is not urban, marine or rural")),
+                }
+            }
+            "--mesh" => o.mesh = Some(PathBuf::from(value()?)),
+            "--out" => o.out = PathBuf::from(value()?),
+            "--help" | "-h" => {
+                return Err("usage: copper_statue [--resolution N] [--spp N] [--ages A,B,..] \
+                            [--environment urban|marine|rural] [--mesh FILE.obj] [--map-size N] \
+                            [--out DIR]"
+                    .into())
+            }
+            other => return Err(format!("unknown option `{other}` (try --help)")),
+        }
+    }
+    Ok(o)
+}
+
+/// The statue scene with the options applied.
+fn build_scene(o: &Options) -> Result<Scene, String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/statue.toml");
+    let mut scene = Scene::load(&path).map_err(|e| e.to_string())?;
+    scene.camera.width = o.resolution;
+    scene.camera.height = o.resolution;
+    // A square frame: pull back so that the 1.9 m figure and its plinth fit.
+    scene.camera.look_from = glam::Vec3::new(1.9, 1.45, 4.6);
+    scene.camera.look_at = glam::Vec3::new(0.0, 0.9, 0.0);
+    scene.camera.vfov_degrees = 28.0;
+    scene.render.spp = o.spp;
+    scene.render.max_depth = 3;
+    let aging = scene.aging.as_mut().ok_or("the statue scene lost its [aging] table")?;
+    aging.years = o.ages.clone();
+    aging.environment = o.environment;
+    aging.map_size = (o.map_size, o.map_size);
+    aging.exposure_rays = 32;
+
+    // Bind the statue's layers to the mineral sequence the environment grows, bottom first.
+    let minerals = pipeline::environment(o.environment).layer_names();
+    let statue = scene
+        .objects
+        .iter()
+        .position(|obj| obj.name == "statue")
+        .ok_or("the statue scene has no object named `statue`")?;
+    let material = scene.objects[statue].material;
+    scene.materials[material].material = Material::Layered(LayeredMaterial {
+        substrate: Substrate::Preset("copper".into()),
+        coupling: Coupling::Physical,
+        layers: minerals
+            .iter()
+            .map(|m| Layer {
+                preset: (*m).to_string(),
+                thickness: Thickness::Aging,
+            })
+            .collect(),
+    });
+
+    if let Some(mesh_path) = &o.mesh {
+        let mesh = Mesh::load_obj(mesh_path).map_err(|e| e.to_string())?;
+        let (lo, hi) = mesh.bounds();
+        let height = (hi.y - lo.y).max(1e-6);
+        let scale = 1.88 / height;
+        let centre = (lo + hi) * 0.5;
+        let placed = mesh.transformed(&Transform {
+            scale,
+            rotate_y_degrees: 0.0,
+            translate: glam::Vec3::new(-centre.x * scale, -lo.y * scale, -centre.z * scale),
+        });
+        scene.objects[statue].shape = Shape::Mesh(placed);
+    }
+    Ok(scene)
+}
+
+/// One progress bar per stage, created when the stage first reports.
+struct Bars {
+    multi: MultiProgress,
+    bars: Mutex<Vec<(String, ProgressBar)>>,
+}
+
+impl Bars {
+    fn update(&self, label: &str, done: usize, total: usize) {
+        let mut bars = self.bars.lock().unwrap_or_else(|e| e.into_inner());
+        if !bars.iter().any(|(l, _)| l == label) {
+            let b = self.multi.add(ProgressBar::new(total as u64));
+            b.set_style(
+                ProgressStyle::with_template("{prefix:>10} [{bar:40}] {percent:>3}% {elapsed}")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            );
+            b.set_prefix(label.to_string());
+            bars.push((label.to_string(), b));
+        }
+        if let Some((_, b)) = bars.iter().find(|(l, _)| l == label) {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let options = match parse_options() {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("copper_statue: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let start = Instant::now();
+    let scene = match build_scene(&options) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("copper_statue: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let env = match options.environment {
+        Environment::Urban => MapsEnvironment::Urban,
+        Environment::Marine => MapsEnvironment::Marine,
+        Environment::Rural => MapsEnvironment::Rural,
+    };
+    eprintln!(
+        "aging a copper statue in {} air: {:?} years, {}x{} px, {} spp",
+        env.name(),
+        options.ages,
+        options.resolution,
+        options.resolution,
+        options.spp
+    );
+    let bars = Bars {
+        multi: MultiProgress::new(),
+        bars: Mutex::new(Vec::new()),
+    };
+    let report = pipeline::age_and_render(
+        &scene,
+        &options.out,
+        "3D SCAN BY GEOFFREY MARCHAL (CC BY 4.0)",
+        &|label, d, t| bars.update(label, d, t),
+    );
+    match report {
+        Ok(r) => {
+            println!("contact sheet: {}", r.contact_sheet.display());
+            println!(
+                "frames, EXR thickness and geometry maps: {}/",
+                options.out.display()
+            );
+            println!("{}", StageTiming::summary(&r.stages));
+            println!("total {:.1} s", start.elapsed().as_secs_f64());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("copper_statue: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
