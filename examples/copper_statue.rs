@@ -92,16 +92,22 @@ fn parse_options() -> Result<Options, String> {
                     "urban" => Environment::Urban,
                     "marine" => Environment::Marine,
                     "rural" => Environment::Rural,
-                    other => return Err(format!("--environment: `{other}` is not urban, marine or rural")),
+                    other => {
+                        return Err(format!(
+                            "--environment: `{other}` is not urban, marine or rural"
+                        ))
+                    }
                 }
             }
             "--mesh" => o.mesh = Some(PathBuf::from(value()?)),
             "--out" => o.out = PathBuf::from(value()?),
             "--help" | "-h" => {
-                return Err("usage: copper_statue [--resolution N] [--spp N] [--ages A,B,..] \
+                return Err(
+                    "usage: copper_statue [--resolution N] [--spp N] [--ages A,B,..] \
                             [--environment urban|marine|rural] [--mesh FILE.obj] [--map-size N] \
                             [--out DIR]"
-                    .into())
+                        .into(),
+                )
             }
             other => return Err(format!("unknown option `{other}` (try --help)")),
         }
@@ -121,7 +127,10 @@ fn build_scene(o: &Options) -> Result<Scene, String> {
     scene.camera.vfov_degrees = 28.0;
     scene.render.spp = o.spp;
     scene.render.max_depth = 3;
-    let aging = scene.aging.as_mut().ok_or("the statue scene lost its [aging] table")?;
+    let aging = scene
+        .aging
+        .as_mut()
+        .ok_or("the statue scene lost its [aging] table")?;
     aging.years = o.ages.clone();
     aging.environment = o.environment;
     aging.map_size = (o.map_size, o.map_size);
