@@ -399,10 +399,12 @@ pub fn age_and_render(
     credit: &str,
     progress: PipelineProgress<'_>,
 ) -> Result<AgingReport> {
-    let aging = scene
-        .aging
-        .as_ref()
-        .ok_or_else(|| Error::invalid("aging", format!("{} has no [aging] table", scene.path.display())))?;
+    let aging = scene.aging.as_ref().ok_or_else(|| {
+        Error::invalid(
+            "aging",
+            format!("{} has no [aging] table", scene.path.display()),
+        )
+    })?;
     if let Some(bad) = aging.years.iter().find(|y| !(y.is_finite() && **y >= 0.0)) {
         return Err(Error::invalid(
             "years",
