@@ -24,13 +24,12 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 use std::time::Instant;
 
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use patina::patina_maps::Environment as MapsEnvironment;
 use patina::patina_ref_tracer::geometry::{Mesh, Transform};
 use patina::patina_ref_tracer::pipeline::{self, StageTiming};
+use patina::patina_ref_tracer::progress::StageBars;
 use patina::patina_ref_tracer::scene::{
     Coupling, Environment, Layer, LayeredMaterial, Material, Scene, Shape, Substrate, Thickness,
 };
@@ -172,32 +171,6 @@ fn build_scene(o: &Options) -> Result<Scene, String> {
     Ok(scene)
 }
 
-/// One progress bar per stage, created when the stage first reports.
-struct Bars {
-    multi: MultiProgress,
-    bars: Mutex<Vec<(String, ProgressBar)>>,
-}
-
-impl Bars {
-    fn update(&self, label: &str, done: usize, total: usize) {
-        let mut bars = self.bars.lock().unwrap_or_else(|e| e.into_inner());
-        if !bars.iter().any(|(l, _)| l == label) {
-            let b = self.multi.add(ProgressBar::new(total as u64));
-            b.set_style(
-                ProgressStyle::with_template("{prefix:>10} [{bar:40}] {percent:>3}% {elapsed}")
-                    .expect("valid template")
-                    .progress_chars("=> "),
-            );
-            b.set_prefix(label.to_string());
-            bars.push((label.to_string(), b));
-        }
-        if let Some((_, b)) = bars.iter().find(|(l, _)| l == label) {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-        }
-    }
-}
-
 fn main() -> ExitCode {
     let options = match parse_options() {
         Ok(o) => o,
@@ -227,10 +200,7 @@ fn main() -> ExitCode {
         options.resolution,
         options.spp
     );
-    let bars = Bars {
-        multi: MultiProgress::new(),
-        bars: Mutex::new(Vec::new()),
-    };
+    let bars = StageBars::new();
     let report = pipeline::age_and_render(
         &scene,
         &options.out,

@@ -14,6 +14,8 @@ pub mod camera;
 pub mod error;
 pub mod geometry;
 pub mod pipeline;
+#[cfg(feature = "cli")]
+pub mod progress;
 pub mod render;
 pub mod rng;
 pub mod scene;

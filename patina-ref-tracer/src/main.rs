@@ -11,13 +11,12 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 
 use clap::{Parser, Subcommand};
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 use patina_ref_tracer::error::{Error, Result};
 use patina_ref_tracer::pipeline::{self, AgedMaps, StageTiming};
+use patina_ref_tracer::progress::StageBars;
 use patina_ref_tracer::render::{RenderSettings, RenderStats};
 use patina_ref_tracer::scene::{self, Scene};
 
@@ -86,41 +85,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// One progress bar per stage label, created on first use.
-struct Bars {
-    multi: MultiProgress,
-    bars: Mutex<Vec<(String, ProgressBar)>>,
-}
-
-impl Bars {
-    fn new() -> Self {
-        Bars {
-            multi: MultiProgress::new(),
-            bars: Mutex::new(Vec::new()),
-        }
-    }
-
-    fn update(&self, label: &str, done: usize, total: usize) {
-        let mut bars = self.bars.lock().unwrap_or_else(|e| e.into_inner());
-        if !bars.iter().any(|(l, _)| l == label) {
-            let b = self.multi.add(ProgressBar::new(total as u64));
-            b.set_style(
-                ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} {elapsed}")
-                    .expect("the template is valid")
-                    .progress_chars("=> "),
-            );
-            b.set_prefix(label.to_string());
-            bars.push((label.to_string(), b));
-        }
-        let (_, b) = bars.iter().find(|(l, _)| l == label).expect("just added");
-        b.set_length(total as u64);
-        b.set_position(done as u64);
-        if done == total {
-            b.finish();
-        }
-    }
-}
-
 fn default_output(scene: &Path) -> PathBuf {
     let stem = scene
         .file_stem()
@@ -142,7 +106,7 @@ fn run(command: Command) -> Result<()> {
             let out = output.unwrap_or_else(|| default_output(&scene));
             create_dir(&out)?;
             let world = s.build_world();
-            let bars = Bars::new();
+            let bars = StageBars::new();
             let (baked, stage) =
                 pipeline::bake_timed(&s, &world, &|d, t| bars.update("bake", d, t))?;
             pipeline::write_geometry(&baked, &s, &out)?;
@@ -163,7 +127,7 @@ fn run(command: Command) -> Result<()> {
             }
             let world = s.build_world();
             let camera = s.camera.camera()?;
-            let bars = Bars::new();
+            let bars = StageBars::new();
             let mut stages = Vec::new();
             let aged = match years {
                 Some(y) => {
@@ -226,7 +190,7 @@ fn run(command: Command) -> Result<()> {
                 s.render.spp = spp;
             }
             let out = output.unwrap_or_else(|| default_output(&scene));
-            let bars = Bars::new();
+            let bars = StageBars::new();
             let report = pipeline::age_and_render(&s, &out, CREDIT, &|label, d, t| {
                 bars.update(label, d, t)
             })?;
