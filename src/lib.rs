@@ -20,3 +20,6 @@
 pub use patina_core;
 pub use patina_maps;
 pub use patina_ref_tracer;
+
+#[cfg(feature = "bsdf-crate")]
+pub mod bsdf_crate;
