@@ -7,10 +7,18 @@
 //! Science 157, 2019): cuprite's brown-black is reached at 0.8 ± 0.2 µm, and 12 ± 2 µm of
 //! green hides the cuprite. The tests below check both thresholds.
 //!
-//! Green-mineral fits follow REFERENCE.md §4: `R_inf` from a target colour (sRGB decoded to
-//! linear with the standard sRGB transfer function), then per channel the scattering `S` for
+//! Green-mineral fits follow REFERENCE.md §4, with one step added. The target colour (sRGB
+//! decoded to linear with the standard sRGB transfer function) is what a person sees: the body
+//! colour *after* light has crossed the mineral's top surface twice. Kubelka-Munk's `R_inf` is
+//! the reflectance *inside* that surface, so the target is first carried inside with the inverse
+//! Saunderson (1942) escape, `R_inf = A / ((1 - k2) + k2 A)`, where `k2 = 1 - (1 - Ē)/n²` and
+//! `Ē = 2∫F(μ)μ dμ` is the hemispherical reflectance of a smooth dielectric of index `n` (the
+//! same escape the `Physical` coupling applies; fitting to the outside colour directly rendered
+//! the greens about half as bright as their targets). Then per channel the scattering `S` for
 //! which 10 µm (the low end of 12 ± 2 µm) over black reaches 98% of `R_inf`, and
-//! `K = S (1 - R_inf)² / (2 R_inf)`. Values are rounded to four significant digits.
+//! `K = S (1 - R_inf)² / (2 R_inf)`. Values are rounded to four significant digits. The legacy
+//! couplings (`DorseyHanrahan`, `Pharr`, `RatioSquared`) have no interface escape, so under them
+//! the greens show their internal, brighter and more saturated, `R_inf`.
 //! Indices of refraction of the minerals are the middle principal index `n_β` from the Handbook
 //! of Mineralogy (Anthony et al., Mineralogical Society of America); interface roughness is an
 //! appearance choice (crystalline crusts are rough, the oxide film follows the metal).
@@ -126,10 +134,11 @@ pub fn cuprite() -> LayerPreset {
 
 /// Brochantite, Cu₄SO₄(OH)₆: the green of urban and rural patina.
 ///
-/// - `R_inf` = linear (0.02721, 0.2140, 0.1473) = sRGB (0.18, 0.50, 0.42), the verdigris-like
-///   stand-in of REFERENCE.md §4.
-/// - Fit as in the module docs: `S = (0.01065, 0.08672, 0.05859)`,
-///   `K = (0.1852, 0.1251, 0.1446)` per µm.
+/// - Seen colour linear (0.02721, 0.2140, 0.1473) = sRGB (0.18, 0.50, 0.42), the
+///   verdigris-like stand-in of REFERENCE.md §4; `Ē = 0.1301`, `k2 = 0.7226` for `n = 1.771`,
+///   so `R_inf` = (0.09162, 0.4954, 0.3838).
+/// - Fit as in the module docs: `S = (0.03607, 0.2388, 0.1691)`,
+///   `K = (0.1624, 0.06135, 0.08362)` per µm.
 /// - `n = 1.771` (n_β, Handbook of Mineralogy; F0 = 0.077).
 /// - GGX `alpha = 0.35`: stand-in for a crystalline crust.
 #[must_use]
@@ -137,8 +146,8 @@ pub fn brochantite() -> LayerPreset {
     LayerPreset {
         name: "brochantite",
         km: Km::new_unchecked(
-            Vec3::new(0.1852, 0.1251, 0.1446),
-            Vec3::new(0.01065, 0.08672, 0.05859),
+            Vec3::new(0.1624, 0.06135, 0.08362),
+            Vec3::new(0.03607, 0.2388, 0.1691),
         ),
         interface: Interface {
             lobe: Lobe::Ggx { alpha: 0.35 },
@@ -149,10 +158,10 @@ pub fn brochantite() -> LayerPreset {
 
 /// Antlerite, Cu₃SO₄(OH)₄: green on acidic, sulfur-rich sites; soluble in acid rain.
 ///
-/// - `R_inf` = linear (0.03310, 0.1706, 0.07324) = sRGB (0.20, 0.45, 0.30): stand-in, a
+/// - Seen colour linear (0.03310, 0.1706, 0.07324) = sRGB (0.20, 0.45, 0.30): stand-in, a
 ///   darker, yellower green than brochantite (the Handbook describes antlerite as emerald- to
-///   blackish-green).
-/// - Fit: `S = (0.01296, 0.06825, 0.02877)`, `K = (0.183, 0.1376, 0.1687)` per µm.
+///   blackish-green); `Ē = 0.1256`, `k2 = 0.7105`, so `R_inf` = (0.1058, 0.4155, 0.2145).
+/// - Fit: `S = (0.04173, 0.1871, 0.0869)`, `K = (0.1577, 0.07695, 0.125)` per µm.
 /// - `n = 1.738` (n_β, Handbook of Mineralogy).
 /// - GGX `alpha = 0.35`: stand-in.
 #[must_use]
@@ -160,8 +169,8 @@ pub fn antlerite() -> LayerPreset {
     LayerPreset {
         name: "antlerite",
         km: Km::new_unchecked(
-            Vec3::new(0.183, 0.1376, 0.1687),
-            Vec3::new(0.01296, 0.06825, 0.02877),
+            Vec3::new(0.1577, 0.07695, 0.125),
+            Vec3::new(0.04173, 0.1871, 0.0869),
         ),
         interface: Interface {
             lobe: Lobe::Ggx { alpha: 0.35 },
@@ -172,9 +181,10 @@ pub fn antlerite() -> LayerPreset {
 
 /// Atacamite, Cu₂Cl(OH)₃: the green of chloride (marine) sites.
 ///
-/// - `R_inf` = linear (0.01961, 0.2330, 0.1706) = sRGB (0.15, 0.52, 0.45): stand-in, a more
-///   saturated, bluer green than brochantite (the Handbook: bright to dark emerald-green).
-/// - Fit: `S = (0.007672, 0.09505, 0.06825)`, `K = (0.1881, 0.12, 0.1376)` per µm.
+/// - Seen colour linear (0.01961, 0.2330, 0.1706) = sRGB (0.15, 0.52, 0.45): stand-in, a more
+///   saturated, bluer green than brochantite (the Handbook: bright to dark emerald-green);
+///   `Ē = 0.1423`, `k2 = 0.7523`, so `R_inf` = (0.07472, 0.5509, 0.4538).
+/// - Fit: `S = (0.02935, 0.2815, 0.2107)`, `K = (0.1682, 0.05153, 0.06926)` per µm.
 /// - `n = 1.861` (n_β, Handbook of Mineralogy).
 /// - GGX `alpha = 0.35`: stand-in.
 #[must_use]
@@ -182,8 +192,8 @@ pub fn atacamite() -> LayerPreset {
     LayerPreset {
         name: "atacamite",
         km: Km::new_unchecked(
-            Vec3::new(0.1881, 0.12, 0.1376),
-            Vec3::new(0.007672, 0.09505, 0.06825),
+            Vec3::new(0.1682, 0.05153, 0.06926),
+            Vec3::new(0.02935, 0.2815, 0.2107),
         ),
         interface: Interface {
             lobe: Lobe::Ggx { alpha: 0.35 },
@@ -318,6 +328,23 @@ mod tests {
         }
     }
 
+    /// Hemispherical reflectance `2∫F(μ)μ dμ` of a smooth dielectric of index `n`, from the
+    /// f64 Fresnel equations (independent of the crate's Fresnel code).
+    fn hemispherical_fresnel(n: f64) -> f64 {
+        let steps = 20_000;
+        (0..steps)
+            .map(|i| {
+                let c = (i as f64 + 0.5) / steps as f64;
+                let st2 = (1.0 - c * c) / (n * n);
+                let ct = (1.0 - st2).sqrt();
+                let rs = (c - n * ct) / (c + n * ct);
+                let rp = (n * c - ct) / (n * c + ct);
+                0.5 * (rs * rs + rp * rp) * 2.0 * c
+            })
+            .sum::<f64>()
+            / steps as f64
+    }
+
     #[test]
     fn green_fits_reproduce_their_target_colours() {
         for (p, srgb) in [
@@ -326,13 +353,20 @@ mod tests {
             (atacamite(), [0.15, 0.52, 0.45]),
         ] {
             let r_inf = p.km.r_inf();
+            let Fresnel::Dielectric { ior } = p.interface.fresnel else {
+                panic!("{}: dielectric interface expected", p.name);
+            };
+            let n = f64::from(ior);
+            let k2 = 1.0 - (1.0 - hemispherical_fresnel(n)) / (n * n);
             for c in 0..3 {
-                let want = srgb_to_linear(srgb[c]);
+                let want = f64::from(srgb_to_linear(srgb[c]));
+                // The colour seen through the top surface (Saunderson's escape).
+                let r = f64::from(r_inf[c]);
+                let seen = (1.0 - k2) * r / (1.0 - k2 * r);
                 assert!(
-                    (r_inf[c] / want - 1.0).abs() < 2e-3,
-                    "{} {c}: {} vs {want}",
-                    p.name,
-                    r_inf[c]
+                    (seen / want - 1.0).abs() < 2e-3,
+                    "{} {c}: {seen} vs {want}",
+                    p.name
                 );
                 // 98% of R_inf over black at 10 µm (the fit criterion), to rounding.
                 let r10 = p.km.optics(10.0).r[c];
