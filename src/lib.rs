@@ -23,3 +23,9 @@ pub use patina_ref_tracer;
 
 #[cfg(feature = "bsdf-crate")]
 pub mod bsdf_crate;
+
+/// The README's Rust snippets, compiled and run as doc tests (they include the `bsdf` crate
+/// route, hence the feature).
+#[cfg(all(doctest, feature = "bsdf-crate"))]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
