@@ -48,7 +48,9 @@ fn workspace_root() -> PathBuf {
 
 /// Compares `rgb` (`width x height`, 8-bit sRGB) with `tests/golden/<name>.png`.
 pub fn assert_golden(name: &str, width: u32, height: u32, rgb: &[u8], tol: Tolerance) {
-    let golden_path = workspace_root().join("tests/golden").join(format!("{name}.png"));
+    let golden_path = workspace_root()
+        .join("tests/golden")
+        .join(format!("{name}.png"));
     if std::env::var("PATINA_BLESS").as_deref() == Ok("1") {
         std::fs::create_dir_all(golden_path.parent().unwrap()).unwrap();
         image::save_buffer(&golden_path, rgb, width, height, image::ColorType::Rgb8).unwrap();
@@ -131,8 +133,14 @@ fn write_failure(name: &str, w: u32, h: u32, rgb: &[u8], golden: Option<&[u8]>) 
             .zip(rgb)
             .map(|(&a, &b)| a.abs_diff(b).saturating_mul(8))
             .collect();
-        image::save_buffer(dir.join(format!("{name}.diff.png")), &diff, w, h, image::ColorType::Rgb8)
-            .unwrap();
+        image::save_buffer(
+            dir.join(format!("{name}.diff.png")),
+            &diff,
+            w,
+            h,
+            image::ColorType::Rgb8,
+        )
+        .unwrap();
     }
     actual
 }
