@@ -14,6 +14,7 @@
 //! Run: `cargo test -p patina --features bsdf-crate --test bsdf_crate_adapter -- --nocapture`
 //! (prints the p-values, albedos and image differences).
 
+use patina::patina_core::stats::gamma_q;
 use std::f64::consts::PI;
 
 use bsdf::lambert::Lambert;
@@ -70,69 +71,6 @@ fn direction(theta: f64, phi: f64) -> Vec3d {
 
 // ---------------------------------------------------------------------------------------------
 // Chi-square
-
-/// `Q(a, x)`, the regularised upper incomplete gamma function; the chi-square survival
-/// function is `Q(dof / 2, chi2 / 2)`. Series for `x < a + 1`, Lentz's continued fraction
-/// otherwise (the two classical expansions of the incomplete gamma function).
-fn gamma_q(a: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 1.0;
-    }
-    let log_prefactor = -x + a * x.ln() - ln_gamma(a);
-    if x < a + 1.0 {
-        // P(a, x) = e^-x x^a / Γ(a + 1) Σ x^n / ((a + 1) ... (a + n))
-        let (mut term, mut sum, mut ap) = (1.0 / a, 1.0 / a, a);
-        for _ in 0..100_000 {
-            ap += 1.0;
-            term *= x / ap;
-            sum += term;
-            if term.abs() < sum.abs() * 1e-15 {
-                break;
-            }
-        }
-        1.0 - (log_prefactor.exp() * sum)
-    } else {
-        // Q(a, x) = e^-x x^a / Γ(a) · 1 / (x + 1 - a - 1(1 - a) / (x + 3 - a - 2(2 - a) / ...))
-        let tiny = 1e-300;
-        let mut b = x + 1.0 - a;
-        let mut c = 1.0 / tiny;
-        let mut d = 1.0 / b;
-        let mut h = d;
-        for i in 1..100_000 {
-            let an = -(i as f64) * (i as f64 - a);
-            b += 2.0;
-            d = an * d + b;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = b + an / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            let delta = d * c;
-            h *= delta;
-            if (delta - 1.0).abs() < 1e-15 {
-                break;
-            }
-        }
-        log_prefactor.exp() * h
-    }
-}
-
-/// `ln Γ(x)` for `x > 0`: Stirling's series after shifting `x` above 10.
-fn ln_gamma(mut x: f64) -> f64 {
-    let mut shift = 0.0;
-    while x < 10.0 {
-        shift -= x.ln();
-        x += 1.0;
-    }
-    let x2 = x * x;
-    shift + (x - 0.5) * x.ln() - x + 0.5 * (2.0 * PI).ln() + 1.0 / (12.0 * x)
-        - 1.0 / (360.0 * x * x2)
-        + 1.0 / (1260.0 * x * x2 * x2)
-        - 1.0 / (1680.0 * x * x2 * x2 * x2)
-}
 
 #[test]
 fn chi_square_survival_matches_tables() {

@@ -33,6 +33,7 @@ pub mod materials;
 mod math;
 pub mod saunderson;
 pub mod spectrum;
+pub mod stats;
 
 pub use bsdf::{BsdfError, BsdfSample, LayeredBsdf, LayeredMaterial, SpecularCoupling, MAX_LAYERS};
 pub use km::{Km, KmError, Optics};
