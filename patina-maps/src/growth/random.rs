@@ -231,9 +231,14 @@ impl RandomDeposition {
                 let (lx, ly) = (land % w, land / w);
                 let mut best = land;
                 let mut best_h = cells[land].0;
+                // Neighbours are scanned from a random starting offset, so that among equally
+                // low neighbours none is favoured; a fixed scan order drifted the mass towards
+                // the first offsets (the top-left), by +15% along the top edge of a plate.
+                let start = below(mix64(bits ^ RELAX_SALT), linear.len());
+                let (first, second) = (linear.split_at(start), offsets.split_at(start));
                 if lx >= r && ly >= r && lx + r < w && ly + r < h {
                     // Interior: every offset is inside the map.
-                    for &d in &linear {
+                    for &d in first.1.iter().chain(first.0) {
                         let j = (land as isize + d) as usize;
                         if cells[j].0 < best_h {
                             best = j;
@@ -241,7 +246,7 @@ impl RandomDeposition {
                         }
                     }
                 } else {
-                    for &(dx, dy) in &offsets {
+                    for &(dx, dy) in second.1.iter().chain(second.0) {
                         let (x, y) = (lx as isize + dx, ly as isize + dy);
                         if x < 0 || y < 0 || x >= w as isize || y >= h as isize {
                             continue;
@@ -266,6 +271,9 @@ impl RandomDeposition {
         Ok(stuck)
     }
 }
+
+/// Decorrelates the relaxation's scan start from the bits that chose the landing site.
+const RELAX_SALT: u64 = 0x5851_F42D_4C95_7F2D;
 
 /// Offsets `(dx, dy) != (0, 0)` with `dx^2 + dy^2 <= r^2`, in scan order.
 fn disc_offsets(r: u32) -> Vec<(isize, isize)> {
@@ -379,6 +387,43 @@ mod tests {
         let w_rd = interface_width(rd.layer_map(0).as_slice().iter().copied());
         let w_rdr = interface_width(rdr.layer_map(0).as_slice().iter().copied());
         assert!(w_rdr < 0.3 * w_rd, "RD W = {w_rd}, RD_r W = {w_rdr}");
+    }
+
+    #[test]
+    fn relaxation_has_no_preferred_direction() {
+        // A uniform plate has no preferred direction, so opposite edges must grow alike. The
+        // band means of 128 rows x 4 texels x 4 particles have a sampling error near 1%.
+        let (w, h) = (128, 128);
+        let g = plate(w, h);
+        let mut lm = LayerMaps::new(w, h, 1);
+        RandomDeposition::new(4.0, 1.0)
+            .with_relaxation(2)
+            .grow(&mut lm, 0, &g, 3)
+            .unwrap();
+        let band = |f: &dyn Fn(usize, usize) -> bool| {
+            let (mut sum, mut n) = (0.0f64, 0usize);
+            for y in 0..h {
+                for x in 0..w {
+                    if f(x, y) {
+                        sum += f64::from(lm.get(0, x, y));
+                        n += 1;
+                    }
+                }
+            }
+            sum / n as f64
+        };
+        let top = band(&|_, y| y < 4);
+        let bottom = band(&|_, y| y >= h - 4);
+        let left = band(&|x, _| x < 4);
+        let right = band(&|x, _| x >= w - 4);
+        assert!(
+            (top / bottom - 1.0).abs() < 0.05,
+            "top {top}, bottom {bottom}"
+        );
+        assert!(
+            (left / right - 1.0).abs() < 0.05,
+            "left {left}, right {right}"
+        );
     }
 
     #[test]
