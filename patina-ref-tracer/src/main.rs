@@ -33,11 +33,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Bake incline and exposure maps (the scene's [aging] table says where and how).
+    /// Bake incline and exposure maps (the scene's `[aging]` table says where and how).
     Bake {
         /// Scene file (.toml, or .ray for the COS 426 format).
         scene: PathBuf,
-        /// Output folder (default: out/<scene name>).
+        /// Output folder (default: `out/<scene name>`).
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
@@ -68,7 +68,7 @@ enum Command {
         /// Samples per pixel (default: the scene's).
         #[arg(long)]
         spp: Option<u32>,
-        /// Output folder (default: out/<scene name>).
+        /// Output folder (default: `out/<scene name>`).
         #[arg(short, long)]
         output: Option<PathBuf>,
     },

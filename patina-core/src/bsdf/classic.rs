@@ -37,7 +37,7 @@ pub struct ClassicShading<S> {
 }
 
 impl<S: Spectrum> LayeredBsdf<'_, S> {
-    /// The classic shading parameters at this point (see the [module docs](self)).
+    /// The classic shading parameters at this point (see the `classic` module docs).
     #[must_use]
     pub fn classic(&self) -> ClassicShading<S> {
         let x1 = self.exit(1.0);
