@@ -19,6 +19,7 @@ pub mod screen;
 pub mod texture;
 
 use glam::Vec3;
+use patina_maps::{GeomMaps, Map};
 
 use crate::error::{Error, Result};
 
@@ -26,6 +27,29 @@ pub use exposure::{exposure_at, ExposureSample};
 pub use incline::incline;
 pub use screen::{bake_screen, bake_screen_objects};
 pub use texture::{bake_texture, texel_positions, TextureLayout};
+
+/// Baked rows (row-major, `w * h` each) as validated [`GeomMaps`].
+pub(crate) fn assemble(
+    w: usize,
+    h: usize,
+    incline: Vec<f32>,
+    exposure: Vec<f32>,
+    coverage: Vec<bool>,
+    accessibility: Option<Vec<f32>>,
+) -> Result<GeomMaps> {
+    let map_err = |e: patina_maps::MapError| Error::invalid("maps", e.to_string());
+    let accessibility = match accessibility {
+        Some(a) => Some(Map::from_vec(w, h, a).map_err(map_err)?),
+        None => None,
+    };
+    GeomMaps::new(
+        Map::from_vec(w, h, incline).map_err(map_err)?,
+        Map::from_vec(w, h, exposure).map_err(map_err)?,
+        Map::from_vec(w, h, coverage).map_err(map_err)?,
+        accessibility,
+    )
+    .map_err(map_err)
+}
 
 /// Progress callback: `(rows done, rows total)`; called from worker threads.
 pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);

@@ -6,12 +6,12 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use patina_maps::{GeomMaps, Map};
+use patina_maps::GeomMaps;
 use rayon::prelude::*;
 
-use super::{exposure_at, incline, BakeOptions, Progress};
+use super::{assemble, exposure_at, incline, BakeOptions, Progress};
 use crate::camera::Camera;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::geometry::World;
 
 /// Bakes `width x height` (the camera's resolution) maps of what `camera` sees of `world`.
@@ -75,17 +75,12 @@ pub fn bake_screen_objects(
             }
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, h);
         });
-    let map_err = |e: patina_maps::MapError| Error::invalid("maps", e.to_string());
-    let accessibility = if options.accessibility {
-        Some(Map::from_vec(w, h, access).map_err(map_err)?)
-    } else {
-        None
-    };
-    GeomMaps::new(
-        Map::from_vec(w, h, incl).map_err(map_err)?,
-        Map::from_vec(w, h, expo).map_err(map_err)?,
-        Map::from_vec(w, h, cover).map_err(map_err)?,
-        accessibility,
+    assemble(
+        w,
+        h,
+        incl,
+        expo,
+        cover,
+        options.accessibility.then_some(access),
     )
-    .map_err(map_err)
 }

@@ -17,10 +17,10 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::{Vec2, Vec3};
-use patina_maps::{GeomMaps, Map};
+use patina_maps::GeomMaps;
 use rayon::prelude::*;
 
-use super::{exposure_at, incline, BakeOptions, Progress};
+use super::{assemble, exposure_at, incline, BakeOptions, Progress};
 use crate::error::{Error, Result};
 use crate::geometry::world::surface_point;
 use crate::geometry::{Mesh, World};
@@ -112,19 +112,14 @@ pub fn bake_texture(
             }
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, h);
         });
-    let map_err = |e: patina_maps::MapError| Error::invalid("maps", e.to_string());
-    let accessibility = if options.accessibility {
-        Some(Map::from_vec(w, h, access).map_err(map_err)?)
-    } else {
-        None
-    };
-    GeomMaps::new(
-        Map::from_vec(w, h, incl).map_err(map_err)?,
-        Map::from_vec(w, h, expo).map_err(map_err)?,
-        Map::from_vec(w, h, cover).map_err(map_err)?,
-        accessibility,
+    assemble(
+        w,
+        h,
+        incl,
+        expo,
+        cover,
+        options.accessibility.then_some(access),
     )
-    .map_err(map_err)
 }
 
 /// UV corners of triangle `t` in continuous texel coordinates.
