@@ -432,7 +432,8 @@ pub fn age_and_render(
         age_seconds += t.elapsed().as_secs_f64();
         write_aged(&aged, out, y)?;
         let materials = surface_materials(scene, &camera, &aged)?;
-        let label = format!("{} years", years_label(y));
+        let unit = if y == 1.0 { "year" } else { "years" };
+        let label = format!("{} {unit}", years_label(y));
         let (film, stats) = render_scene(scene, &world, &camera, &materials, settings, &|d, t| {
             progress(&label, d, t)
         })?;
