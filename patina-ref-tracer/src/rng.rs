@@ -7,14 +7,8 @@
 //! generators", OOPSLA 2014), applied to the XOR-combined, separately mixed keys so that
 //! neighbouring keys give unrelated streams.
 
-/// SplitMix64's finaliser: a bijective 64-bit mix with full avalanche.
-#[inline]
-#[must_use]
-pub const fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+/// SplitMix64's finaliser, shared with `patina-maps` so the workspace has one mixer.
+pub use patina_maps::rng::mix64;
 
 /// A 64-bit hash of three keys; order matters (`hash3(a, b, c) != hash3(b, a, c)` in general).
 #[inline]
