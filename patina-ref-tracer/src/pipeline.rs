@@ -144,8 +144,108 @@ pub fn coupling(c: scene::Coupling) -> SpecularCoupling {
 }
 
 /// One [`SurfaceMaterial`] per scene object, bound to presets, constants, EXR maps and `aged`.
+///
+/// Shorthand for [`bind_materials`] over fresh [`material_models`]; when rendering several ages,
+/// build the models once and bind them per age.
 pub fn surface_materials(
     scene: &Scene,
+    camera: &Camera,
+    aged: &AgedMaps,
+) -> Result<Vec<SurfaceMaterial>> {
+    bind_materials(scene, &material_models(scene)?, camera, aged)
+}
+
+/// An error in material `name` of the scene, at `field`.
+fn material_error(scene: &Scene, name: &str, field: &str, message: String) -> Error {
+    Error::parse(
+        Location::file(&scene.path),
+        format!("materials.{name}.{field}"),
+        message,
+    )
+}
+
+/// The `patina_core` model of every scene material, in `scene.materials` order: presets looked
+/// up and validated, albedo tables built (the costly, age-independent part of binding).
+pub fn material_models(scene: &Scene) -> Result<Vec<LayeredMaterial<Vec3>>> {
+    scene
+        .materials
+        .iter()
+        .map(|named| {
+            let fail =
+                |field: &str, message: String| material_error(scene, &named.name, field, message);
+            let (substrate, layers, coupling_model, field) = match &named.material {
+                Material::Diffuse { albedo } => (
+                    bsdf::Substrate::Diffuse { albedo: *albedo },
+                    Vec::new(),
+                    SpecularCoupling::Physical,
+                    "albedo",
+                ),
+                Material::Conductor(c) => {
+                    let (eta, k) = match &c.ior {
+                        scene::ConductorIor::Complex { eta, k } => (*eta, *k),
+                        scene::ConductorIor::Preset(name) => {
+                            let p = conductor_preset(name).map_err(|m| fail("preset", m))?;
+                            (p.eta, p.k)
+                        }
+                    };
+                    let substrate = bsdf::Substrate::Conductor {
+                        eta,
+                        k,
+                        alpha: c.roughness,
+                    };
+                    (
+                        substrate,
+                        Vec::new(),
+                        SpecularCoupling::Physical,
+                        "conductor",
+                    )
+                }
+                Material::Layered(l) => {
+                    let substrate = match &l.substrate {
+                        scene::Substrate::Diffuse(albedo) => {
+                            bsdf::Substrate::Diffuse { albedo: *albedo }
+                        }
+                        scene::Substrate::Preset(name) => conductor_preset(name)
+                            .map_err(|m| fail("substrate", m))?
+                            .substrate(),
+                    };
+                    let mut layers = Vec::with_capacity(l.layers.len());
+                    for (i, layer) in l.layers.iter().enumerate() {
+                        let field = format!("layers[{i}].preset");
+                        match materials::by_name(&layer.preset) {
+                            Some(Preset::Layer(p)) => layers.push(p.layer()),
+                            Some(Preset::Conductor(_)) => {
+                                return Err(fail(
+                                    &field,
+                                    format!("`{}` is a metal, not a layer mineral", layer.preset),
+                                ))
+                            }
+                            None => {
+                                return Err(fail(
+                                    &field,
+                                    format!(
+                                        "unknown preset `{}` (known: {})",
+                                        layer.preset,
+                                        materials::NAMES.join(", ")
+                                    ),
+                                ))
+                            }
+                        }
+                    }
+                    (substrate, layers, coupling(l.coupling), "layers")
+                }
+            };
+            LayeredMaterial::new(substrate, &layers, coupling_model)
+                .map_err(|e| fail(field, e.to_string()))
+        })
+        .collect()
+}
+
+/// Binds each object's material model (from [`material_models`]) to its thickness sources:
+/// constants, EXR maps, or the aged maps of `aged`.
+pub fn bind_materials(
+    scene: &Scene,
+    models: &[LayeredMaterial<Vec3>],
     camera: &Camera,
     aged: &AgedMaps,
 ) -> Result<Vec<SurfaceMaterial>> {
@@ -153,124 +253,60 @@ pub fn surface_materials(
     // EXR thickness maps are read once even when several objects share them.
     let mut loaded: Vec<(std::path::PathBuf, Arc<LayerMaps>, Vec<String>)> = Vec::new();
     for (index, object) in scene.objects.iter().enumerate() {
-        let named = scene.material_of(index).ok_or_else(|| {
-            Error::invalid(
-                "material",
-                format!("object {} has no material", object.name),
-            )
-        })?;
-        let fail = |field: &str, message: String| {
-            Error::parse(
-                Location::file(&scene.path),
-                format!("materials.{}.{field}", named.name),
-                message,
-            )
+        let (named, model) = scene
+            .materials
+            .get(object.material)
+            .zip(models.get(object.material))
+            .ok_or_else(|| {
+                Error::invalid(
+                    "material",
+                    format!("object {} has no material", object.name),
+                )
+            })?;
+        let fail =
+            |field: &str, message: String| material_error(scene, &named.name, field, message);
+        let Material::Layered(l) = &named.material else {
+            out.push(SurfaceMaterial::bare(model.clone()));
+            continue;
         };
-        let material = match &named.material {
-            Material::Diffuse { albedo } => SurfaceMaterial::bare(
-                LayeredMaterial::new(
-                    bsdf::Substrate::Diffuse { albedo: *albedo },
-                    &[],
-                    SpecularCoupling::Physical,
-                )
-                .map_err(|e| fail("albedo", e.to_string()))?,
-            ),
-            Material::Conductor(c) => {
-                let (eta, k) = match &c.ior {
-                    scene::ConductorIor::Complex { eta, k } => (*eta, *k),
-                    scene::ConductorIor::Preset(name) => {
-                        let p = conductor_preset(name).map_err(|m| fail("preset", m))?;
-                        (p.eta, p.k)
+        let mut sources = Vec::with_capacity(l.layers.len());
+        let mut maps: Option<(Arc<LayerMaps>, MapSpace)> = None;
+        let aged_here = aged.for_object(index, camera);
+        for (i, layer) in l.layers.iter().enumerate() {
+            let source = match &layer.thickness {
+                Thickness::Constant(d) => LayerThickness::Constant(*d),
+                Thickness::Aging => match aged_here {
+                    None => LayerThickness::Constant(0.0),
+                    Some((a, space)) => {
+                        let mineral = a.layer_named(&layer.preset);
+                        bind_maps(&mut maps, &a.maps, space, &|f, m| fail(f, m))?;
+                        // A mineral the environment does not grow stays at zero.
+                        mineral.map_or(LayerThickness::Constant(0.0), LayerThickness::Map)
                     }
-                };
-                SurfaceMaterial::bare(
-                    LayeredMaterial::new(
-                        bsdf::Substrate::Conductor {
-                            eta,
-                            k,
-                            alpha: c.roughness,
-                        },
-                        &[],
-                        SpecularCoupling::Physical,
-                    )
-                    .map_err(|e| fail("conductor", e.to_string()))?,
-                )
-            }
-            Material::Layered(l) => {
-                let substrate = match &l.substrate {
-                    scene::Substrate::Diffuse(albedo) => {
-                        bsdf::Substrate::Diffuse { albedo: *albedo }
-                    }
-                    scene::Substrate::Preset(name) => conductor_preset(name)
-                        .map_err(|m| fail("substrate", m))?
-                        .substrate(),
-                };
-                let mut layers = Vec::with_capacity(l.layers.len());
-                let mut sources = Vec::with_capacity(l.layers.len());
-                let mut maps: Option<(Arc<LayerMaps>, MapSpace)> = None;
-                let aged_here = aged.for_object(index, camera);
-                for (i, layer) in l.layers.iter().enumerate() {
-                    let preset = match materials::by_name(&layer.preset) {
-                        Some(Preset::Layer(p)) => p,
-                        Some(Preset::Conductor(_)) => {
-                            return Err(fail(
-                                &format!("layers[{i}].preset"),
-                                format!("`{}` is a metal, not a layer mineral", layer.preset),
-                            ))
-                        }
+                },
+                Thickness::Map(path) => {
+                    let (file_maps, names) = load_map(&mut loaded, path)?;
+                    let layer_index = match names.iter().position(|n| *n == layer.preset) {
+                        Some(j) => j,
+                        None if file_maps.layer_count() == 1 => 0,
                         None => {
                             return Err(fail(
-                                &format!("layers[{i}].preset"),
+                                &format!("layers[{i}].thickness_map"),
                                 format!(
-                                    "unknown preset `{}` (known: {})",
-                                    layer.preset,
-                                    materials::NAMES.join(", ")
+                                    "{} has layers {names:?} and none is `{}`",
+                                    path.display(),
+                                    layer.preset
                                 ),
                             ))
                         }
                     };
-                    layers.push(preset.layer());
-                    let source = match &layer.thickness {
-                        Thickness::Constant(d) => LayerThickness::Constant(*d),
-                        Thickness::Aging => match aged_here {
-                            None => LayerThickness::Constant(0.0),
-                            Some((a, space)) => {
-                                let mineral = a.layer_named(&layer.preset);
-                                bind_maps(&mut maps, &a.maps, space, &|f, m| fail(f, m))?;
-                                // A mineral the environment does not grow stays at zero.
-                                mineral.map_or(LayerThickness::Constant(0.0), LayerThickness::Map)
-                            }
-                        },
-                        Thickness::Map(path) => {
-                            let (file_maps, names) = load_map(&mut loaded, path)?;
-                            let layer_index = match names.iter().position(|n| *n == layer.preset) {
-                                Some(j) => j,
-                                None if file_maps.layer_count() == 1 => 0,
-                                None => {
-                                    return Err(fail(
-                                        &format!("layers[{i}].thickness_map"),
-                                        format!(
-                                            "{} has layers {names:?} and none is `{}`",
-                                            path.display(),
-                                            layer.preset
-                                        ),
-                                    ))
-                                }
-                            };
-                            bind_maps(&mut maps, &file_maps, MapSpace::Texture, &|f, m| {
-                                fail(f, m)
-                            })?;
-                            LayerThickness::Map(layer_index)
-                        }
-                    };
-                    sources.push(source);
+                    bind_maps(&mut maps, &file_maps, MapSpace::Texture, &|f, m| fail(f, m))?;
+                    LayerThickness::Map(layer_index)
                 }
-                let model = LayeredMaterial::new(substrate, &layers, coupling(l.coupling))
-                    .map_err(|e| fail("layers", e.to_string()))?;
-                SurfaceMaterial::new(model, &sources, maps)?
-            }
-        };
-        out.push(material);
+            };
+            sources.push(source);
+        }
+        out.push(SurfaceMaterial::new(model.clone(), &sources, maps)?);
     }
     Ok(out)
 }
@@ -423,6 +459,8 @@ pub fn age_and_render(
         spp: scene.render.spp,
         seed: scene.render.seed,
     };
+    // Material models do not depend on the age: build them (and their albedo tables) once.
+    let models = material_models(scene)?;
     let (mut render_rays, mut render_seconds, mut age_seconds) = (0u64, 0f64, 0f64);
     let mut frames = Vec::new();
     let mut thumbnails = Vec::new();
@@ -431,7 +469,7 @@ pub fn age_and_render(
         let aged = age(scene, &baked, y)?;
         age_seconds += t.elapsed().as_secs_f64();
         write_aged(&aged, out, y)?;
-        let materials = surface_materials(scene, &camera, &aged)?;
+        let materials = bind_materials(scene, &models, &camera, &aged)?;
         let unit = if y == 1.0 { "year" } else { "years" };
         let label = format!("{} {unit}", years_label(y));
         let (film, stats) = render_scene(scene, &world, &camera, &materials, settings, &|d, t| {
