@@ -29,8 +29,10 @@
 //! The glTF BRDF is affine in the base colour for fixed metallic `m`, roughness `ρ` and
 //! dielectric `f0` (`f = a + b c`, see [`crate::brdf::terms`]), so for each `(m, ρ, f0)` the
 //! best colour is a closed-form least-squares solution per channel, clamped to `[0, 1]`
-//! (variable projection). The remaining three-dimensional search is a coarse grid followed by a
-//! pattern search ([`fit_direct`], some milliseconds).
+//! (variable projection). The sums that solution needs are bilinear in `m` and `f0`, so they are
+//! taken once per roughness (one pass over the pairs) and each `(m, f0)` then costs a handful of
+//! multiplications. The remaining three-dimensional search is a coarse grid followed by a
+//! pattern search ([`fit_direct`], about a millisecond).
 //!
 //! `f0` is searched in `[0, F0_MAX]` ([`F0_MAX`] = 0.25, an interface index up to 3): the core
 //! model's fixed 0.04 (index 1.5) cannot express a mineral film's own gloss over its coloured
@@ -47,7 +49,7 @@
 use glam::Vec3;
 use patina_core::bsdf::{LayeredMaterial, MAX_LAYERS};
 
-use crate::brdf::{microfacet, terms_of_lobe, GltfMaterial, ROUGHNESS_MIN};
+use crate::brdf::{microfacet, GltfMaterial, ROUGHNESS_MIN};
 
 /// The largest dielectric `f0` the fit considers: an interface index of 3, above every patina
 /// mineral's.
@@ -152,66 +154,147 @@ pub struct Fit {
     pub residual: f32,
 }
 
-/// Sums of the least-squares problem in the colour for one `(m, ρ)`.
-/// `lobes` are `dirs.lobes(roughness)`.
-fn solve(
-    dirs: &Directions,
-    y: &[Vec3],
-    lobes: &[Option<(f32, f32)>],
-    metallic: f32,
-    roughness: f32,
-    f0: f32,
-) -> (GltfMaterial, f32) {
-    let (mut saa, mut sab, mut sbb) = (0.0f64, 0.0f64, 0.0f64);
-    let (mut sya, mut syb, mut syy) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
-    let mut row = |a: f64, b: f64, y: [f64; 3], w: f64| {
-        saa += w * a * a;
-        sab += w * a * b;
-        sbb += w * b * b;
-        for c in 0..3 {
-            sya[c] += w * y[c] * a;
-            syb[c] += w * y[c] * b;
-            syy[c] += w * y[c] * y[c];
-        }
-    };
-    let mut group = 0;
-    let mut acc = (0.0f64, 0.0f64, [0.0f64; 3]);
-    for (k, ((&(_, wi), y), lobe)) in dirs.pairs.iter().zip(y).zip(lobes).enumerate() {
-        let (a, b) = lobe.map_or((0.0, 0.0), |l| terms_of_lobe(l, metallic, f0, 1.0));
-        let (a, b) = (f64::from(a * wi.z), f64::from(b * wi.z));
-        let yv = [f64::from(y.x), f64::from(y.y), f64::from(y.z)];
-        row(a, b, yv, 1.0);
-        if let Some(g) = dirs.albedo_groups.get(group) {
-            if g.contains(&k) {
-                acc.0 += a;
-                acc.1 += b;
-                for (s, v) in acc.2.iter_mut().zip(yv) {
-                    *s += v;
-                }
-                if k + 1 == g.end {
-                    let q = core::f64::consts::TAU / g.len() as f64;
-                    row(acc.0 * q, acc.1 * q, acc.2.map(|v| v * q), ALBEDO_WEIGHT2);
-                    acc = (0.0, 0.0, [0.0; 3]);
-                    group += 1;
+/// The least-squares sums of one set of targets against the glTF lobe at one roughness, from
+/// which the best colour and its residual follow in closed form for any metallic `m` and
+/// dielectric `f0`.
+///
+/// With `f90 = 1` the two parts of the BRDF ([`crate::brdf::terms_of_lobe`]) are bilinear in
+/// `(m, f0)`: `a = V D S + (1 - m) f0 V D (1 - S)` and
+/// `b = (1 - m)(1 - f0)(1 - S) / π + m V D (1 - S)`. So every row of the problem is
+/// `a = α · A`, `b = β · B` with per-pair bases `A`, `B` that depend on the roughness only and
+/// coefficients `α = (1, (1 - m) f0)`, `β = ((1 - m)(1 - f0), m)`, and each sum the solve
+/// needs is a small quadratic form in `α` and `β` over sums of the bases taken once per
+/// roughness. The search then costs one pass over the pairs per roughness instead of one per
+/// `(m, ρ, f0)` it tries.
+#[derive(Clone, Copy, Debug)]
+struct Moments {
+    /// `Σ w A_i A_j` as `[00, 01, 11]`.
+    aa: [f64; 3],
+    /// `Σ w A_i B_j` as `[00, 01, 10, 11]`.
+    ab: [f64; 4],
+    /// `Σ w B_i B_j` as `[00, 01, 11]`.
+    bb: [f64; 3],
+    /// Per channel `Σ w y A_i`.
+    ya: [[f64; 2]; 3],
+    /// Per channel `Σ w y B_j`.
+    yb: [[f64; 2]; 3],
+    /// Per channel `Σ w y²`.
+    yy: [f64; 3],
+}
+
+impl Moments {
+    /// The sums for targets `y` (from [`Directions::targets`]) against `lobes` (from
+    /// `dirs.lobes(roughness)`): one row per pair, plus one albedo row per view.
+    fn new(dirs: &Directions, y: &[Vec3], lobes: &[Option<(f32, f32)>]) -> Self {
+        let mut m = Moments {
+            aa: [0.0; 3],
+            ab: [0.0; 4],
+            bb: [0.0; 3],
+            ya: [[0.0; 2]; 3],
+            yb: [[0.0; 2]; 3],
+            yy: [0.0; 3],
+        };
+        let mut group = 0;
+        let mut acc = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 3]);
+        for (k, ((&(_, wi), y), lobe)) in dirs.pairs.iter().zip(y).zip(lobes).enumerate() {
+            let (a, b) = lobe.map_or(([0.0; 2], [0.0; 2]), |(vd, s)| {
+                let (vd, s, cos) = (f64::from(vd), f64::from(s), f64::from(wi.z));
+                (
+                    [vd * s * cos, vd * (1.0 - s) * cos],
+                    [
+                        (1.0 - s) * core::f64::consts::FRAC_1_PI * cos,
+                        vd * (1.0 - s) * cos,
+                    ],
+                )
+            });
+            let yv = [f64::from(y.x), f64::from(y.y), f64::from(y.z)];
+            m.add_row(a, b, yv, 1.0);
+            if let Some(g) = dirs.albedo_groups.get(group) {
+                if g.contains(&k) {
+                    for i in 0..2 {
+                        acc.0[i] += a[i];
+                        acc.1[i] += b[i];
+                    }
+                    for (s, v) in acc.2.iter_mut().zip(yv) {
+                        *s += v;
+                    }
+                    if k + 1 == g.end {
+                        let q = core::f64::consts::TAU / g.len() as f64;
+                        let scale = |v: [f64; 2]| v.map(|x| x * q);
+                        m.add_row(
+                            scale(acc.0),
+                            scale(acc.1),
+                            acc.2.map(|v| v * q),
+                            ALBEDO_WEIGHT2,
+                        );
+                        acc = ([0.0; 2], [0.0; 2], [0.0; 3]);
+                        group += 1;
+                    }
                 }
             }
         }
+        m
     }
-    let mut colour = [0.0f32; 3];
-    let mut err = 0.0f64;
-    for c in 0..3 {
-        let x = if sbb > 0.0 {
-            ((syb[c] - sab) / sbb).clamp(0.0, 1.0)
-        } else {
-            0.0
+
+    /// Adds one row `(a = α · A, b = β · B, y)` with weight `w`.
+    fn add_row(&mut self, a: [f64; 2], b: [f64; 2], y: [f64; 3], w: f64) {
+        self.aa[0] += w * a[0] * a[0];
+        self.aa[1] += w * a[0] * a[1];
+        self.aa[2] += w * a[1] * a[1];
+        self.ab[0] += w * a[0] * b[0];
+        self.ab[1] += w * a[0] * b[1];
+        self.ab[2] += w * a[1] * b[0];
+        self.ab[3] += w * a[1] * b[1];
+        self.bb[0] += w * b[0] * b[0];
+        self.bb[1] += w * b[0] * b[1];
+        self.bb[2] += w * b[1] * b[1];
+        for (((ya, yb), yy), yc) in self
+            .ya
+            .iter_mut()
+            .zip(&mut self.yb)
+            .zip(&mut self.yy)
+            .zip(y)
+        {
+            for ((sa, sb), (ai, bi)) in ya.iter_mut().zip(yb.iter_mut()).zip(a.iter().zip(&b)) {
+                *sa += w * yc * ai;
+                *sb += w * yc * bi;
+            }
+            *yy += w * yc * yc;
+        }
+    }
+
+    /// The best colour for `metallic`, `roughness` (the one these sums were taken at) and
+    /// `f0`, clamped to `[0, 1]` per channel, and its residual divided by the targets' own sum
+    /// of squares.
+    fn solve(&self, metallic: f32, roughness: f32, f0: f32) -> (GltfMaterial, f32) {
+        let (m, f) = (f64::from(metallic), f64::from(f0));
+        let alpha = [1.0, (1.0 - m) * f];
+        let beta = [(1.0 - m) * (1.0 - f), m];
+        let quad = |s: &[f64; 3], v: [f64; 2]| {
+            v[0] * v[0] * s[0] + 2.0 * v[0] * v[1] * s[1] + v[1] * v[1] * s[2]
         };
-        colour[c] = x as f32;
-        err += syy[c] - 2.0 * (sya[c] + x * syb[c]) + saa + 2.0 * x * sab + x * x * sbb;
+        let saa = quad(&self.aa, alpha);
+        let sbb = quad(&self.bb, beta);
+        let sab = alpha[0] * (beta[0] * self.ab[0] + beta[1] * self.ab[1])
+            + alpha[1] * (beta[0] * self.ab[2] + beta[1] * self.ab[3]);
+        let mut colour = [0.0f32; 3];
+        let mut err = 0.0f64;
+        for (c, out) in colour.iter_mut().enumerate() {
+            let sya = alpha[0] * self.ya[c][0] + alpha[1] * self.ya[c][1];
+            let syb = beta[0] * self.yb[c][0] + beta[1] * self.yb[c][1];
+            let x = if sbb > 0.0 {
+                ((syb - sab) / sbb).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            *out = x as f32;
+            err += self.yy[c] - 2.0 * (sya + x * syb) + saa + 2.0 * x * sab + x * x * sbb;
+        }
+        (
+            GltfMaterial::with_dielectric_f0(colour, metallic, roughness, f0),
+            (err.max(0.0) / self.yy.iter().sum::<f64>().max(f64::MIN_POSITIVE)) as f32,
+        )
     }
-    (
-        GltfMaterial::with_dielectric_f0(colour, metallic, roughness, f0),
-        (err.max(0.0) / syy.iter().sum::<f64>().max(f64::MIN_POSITIVE)) as f32,
-    )
 }
 
 fn relative(err: f32, y: &[Vec3]) -> f32 {
@@ -229,11 +312,11 @@ pub fn fit_targets(dirs: &Directions, y: &[Vec3]) -> Fit {
     let mut best = (f32::INFINITY, [0.0f32, 0.5, 0.04], None);
     for j in 0..12 {
         let r = ROUGHNESS_MIN + (1.0 - ROUGHNESS_MIN) * j as f32 / 11.0;
-        let lobes = dirs.lobes(r);
+        let moments = Moments::new(dirs, y, &dirs.lobes(r));
         for i in 0..=8 {
             let m = i as f32 / 8.0;
             for f0 in [0.0, 0.04, 0.08, 0.13, 0.19, F0_MAX] {
-                let (mat, e) = solve(dirs, y, &lobes, m, r, f0);
+                let (mat, e) = moments.solve(m, r, f0);
                 if e < best.0 {
                     best = (e, [m, r, f0], Some(mat));
                 }
@@ -250,11 +333,11 @@ pub fn fit_targets(dirs: &Directions, y: &[Vec3]) -> Fit {
             break;
         }
         let mut moved = false;
-        // The neighbours' three roughness values, the lobes of each evaluated once.
+        // The neighbours' three roughness values, the sums of each taken once.
         let centre = best.1;
-        let lobes: [_; 3] = core::array::from_fn(|d| {
+        let moments: [_; 3] = core::array::from_fn(|d| {
             let r = (centre[1] + (d as f32 - 1.0) * step[1]).clamp(lo[1], hi[1]);
-            dirs.lobes(r)
+            Moments::new(dirs, y, &dirs.lobes(r))
         });
         for k in 0..27 {
             if k == 13 {
@@ -265,7 +348,7 @@ pub fn fit_targets(dirs: &Directions, y: &[Vec3]) -> Fit {
             for a in 0..3 {
                 p[a] = (p[a] + (dk[a] as f32 - 1.0) * step[a]).clamp(lo[a], hi[a]);
             }
-            let (mat, e) = solve(dirs, y, &lobes[dk[1]], p[0], p[1], p[2]);
+            let (mat, e) = moments[dk[1]].solve(p[0], p[1], p[2]);
             if e < best.0 {
                 best = (e, p, Some(mat));
                 moved = true;
@@ -302,7 +385,8 @@ pub fn fit_colour(
     f0: f32,
 ) -> Fit {
     let y = dirs.targets(model, thickness);
-    let (material, e) = solve(dirs, &y, &dirs.lobes(roughness), metallic, roughness, f0);
+    let (material, e) =
+        Moments::new(dirs, &y, &dirs.lobes(roughness)).solve(metallic, roughness, f0);
     Fit {
         material,
         residual: relative(e, &y),
@@ -466,6 +550,86 @@ mod tests {
             SpecularCoupling::Physical,
         )
         .unwrap()
+    }
+
+    /// The closed form from per-roughness sums against the least-squares problem written out
+    /// row by row with the BRDF's own `terms` (the pairs, then each view's albedo row), solved
+    /// per channel in f64.
+    #[test]
+    fn per_roughness_sums_solve_the_row_by_row_problem() {
+        let dirs = Directions::standard();
+        let model = statue_model();
+        let y = dirs.targets(&model, &[0.6, 7.0]);
+        for (m, r, f0) in [
+            (0.0f32, 0.3f32, 0.04f32),
+            (0.35, 0.55, 0.11),
+            (1.0, 0.12, 0.0),
+            (0.8, 0.9, F0_MAX),
+        ] {
+            let mut rows: Vec<(f64, f64, [f64; 3], f64)> = Vec::new();
+            for g in &dirs.albedo_groups {
+                let mut sum = (0.0, 0.0, [0.0; 3]);
+                for k in g.clone() {
+                    let (wo, wi) = dirs.pairs[k];
+                    let (a, b) = crate::brdf::terms(wo, wi, m, r, f0, 1.0);
+                    let cos = f64::from(wi.z);
+                    let row = (f64::from(a) * cos, f64::from(b) * cos);
+                    let yk = y[k].as_dvec3().to_array();
+                    rows.push((row.0, row.1, yk, 1.0));
+                    sum.0 += row.0;
+                    sum.1 += row.1;
+                    for (s, v) in sum.2.iter_mut().zip(yk) {
+                        *s += v;
+                    }
+                }
+                let q = core::f64::consts::TAU / g.len() as f64;
+                rows.push((sum.0 * q, sum.1 * q, sum.2.map(|v| v * q), ALBEDO_WEIGHT2));
+                // The view's highlight pairs follow its hemisphere pairs.
+                let end = dirs
+                    .albedo_groups
+                    .iter()
+                    .find(|h| h.start > g.start)
+                    .map_or(dirs.pairs.len(), |h| h.start);
+                for (&(wo, wi), yk) in dirs.pairs[g.end..end].iter().zip(&y[g.end..end]) {
+                    let (a, b) = crate::brdf::terms(wo, wi, m, r, f0, 1.0);
+                    let cos = f64::from(wi.z);
+                    rows.push((
+                        f64::from(a) * cos,
+                        f64::from(b) * cos,
+                        yk.as_dvec3().to_array(),
+                        1.0,
+                    ));
+                }
+            }
+            assert_eq!(rows.len(), dirs.pairs.len() + dirs.albedo_groups.len());
+            let (mut err, mut total) = (0.0f64, 0.0f64);
+            let mut colour = [0.0f64; 3];
+            for (c, out) in colour.iter_mut().enumerate() {
+                // Minimise Σ w (y - a - b x)² over x in [0, 1]: a convex parabola, so the
+                // unconstrained minimum clamped.
+                let num: f64 = rows.iter().map(|r| r.3 * r.1 * (r.2[c] - r.0)).sum();
+                let den: f64 = rows.iter().map(|r| r.3 * r.1 * r.1).sum();
+                let x = (num / den).clamp(0.0, 1.0);
+                *out = x;
+                err += rows
+                    .iter()
+                    .map(|r| r.3 * (r.2[c] - r.0 - r.1 * x).powi(2))
+                    .sum::<f64>();
+                total += rows.iter().map(|r| r.3 * r.2[c] * r.2[c]).sum::<f64>();
+            }
+            let (mat, e) = Moments::new(&dirs, &y, &dirs.lobes(r)).solve(m, r, f0);
+            for (got, want) in mat.base_color.iter().zip(colour) {
+                assert!(
+                    (f64::from(*got) - want).abs() < 1e-5,
+                    "({m}, {r}, {f0}): colour {got} vs {want}"
+                );
+            }
+            let want = err / total;
+            assert!(
+                (f64::from(e) - want).abs() <= 1e-4 * want + 1e-9,
+                "({m}, {r}, {f0}): residual {e} vs {want}"
+            );
+        }
     }
 
     #[test]
