@@ -87,8 +87,9 @@ pub struct FittedTextures {
 /// first, as `model.at` takes them), `coverage[i]` whether it is on the surface. Both are
 /// `width * height` long, row-major, row 0 at the top.
 ///
-/// Builds a [`ThicknessGrid`] up to the largest thickness per layer, then fits each texel from
-/// it ([`ThicknessGrid::fit`]); parallel over rows, bit-identical for any thread count.
+/// Builds a [`ThicknessGrid`] up to the largest thickness per layer, then fits each distinct
+/// thickness combination among the covered texels from it ([`ThicknessGrid::fit`]) once, in
+/// parallel; bit-identical for any thread count, and to fitting every texel on its own.
 ///
 /// # Panics
 /// When `thickness` or `coverage` is not `width * height` long (a caller bug, not user input).
@@ -112,12 +113,42 @@ pub fn fit_textures(
         }
     }
     let grid = ThicknessGrid::build(&dirs, model, &max_d[..model.layer_count()]);
-    let layers = model.layer_count();
+    let layers = model.layer_count().min(MAX_LAYERS);
+    // A fit is a function of the texel's thicknesses alone, and textures repeat them (every
+    // texel of new copper, sheltered texels without green): fit each distinct combination
+    // once, then look it up. The same bits as fitting every texel.
+    let key = |d: &[f32; MAX_LAYERS]| {
+        let mut k = [0u32; MAX_LAYERS];
+        for (k, d) in k.iter_mut().zip(&d[..layers]) {
+            *k = d.to_bits();
+        }
+        k
+    };
+    let mut distinct: Vec<[u32; MAX_LAYERS]> = thickness
+        .iter()
+        .zip(coverage)
+        .filter(|(_, &c)| c)
+        .map(|(d, _)| key(d))
+        .collect();
+    distinct.par_sort_unstable();
+    distinct.dedup();
+    let distinct_fits: Vec<Fit> = distinct
+        .par_iter()
+        .with_min_len(64)
+        .map(|k| grid.fit(&dirs, model, &k.map(f32::from_bits)[..layers]))
+        .collect();
     let fits: Vec<Option<Fit>> = thickness
         .par_iter()
         .zip(coverage.par_iter())
-        .with_min_len(256)
-        .map(|(d, &c)| c.then(|| grid.fit(&dirs, model, &d[..layers])))
+        .with_min_len(4096)
+        .map(|(d, &c)| {
+            c.then(|| {
+                let i = distinct
+                    .binary_search(&key(d))
+                    .expect("every covered texel's key is in the list");
+                distinct_fits[i]
+            })
+        })
         .collect();
     // The fill for uncovered texels: mean of the covered ones, summed in texel order.
     let (mut sum, mut n) = ([0.0f64; 6], 0usize);
@@ -295,5 +326,51 @@ impl FittedTextures {
             let _ = std::fs::remove_file(&tmp);
             format!("{}: {e}", path.display())
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use patina_core::bsdf::SpecularCoupling;
+    use patina_core::materials;
+
+    /// Texels that share thicknesses are fitted once: the result must be exactly what fitting
+    /// each covered texel on its own gives, uncovered texels excepted.
+    #[test]
+    fn fitting_distinct_thicknesses_once_gives_every_texels_own_fit() {
+        let model = LayeredMaterial::new(
+            materials::copper().substrate(),
+            &[
+                materials::cuprite().layer(),
+                materials::brochantite().layer(),
+            ],
+            SpecularCoupling::Physical,
+        )
+        .unwrap();
+        let (w, h) = (7, 5);
+        // Few distinct values, repeated, with zeros and a negative zero among them.
+        let values = [[0.0, 0.0], [0.4, 0.0], [0.4, 6.0], [-0.0, 0.0], [1.1, 25.0]];
+        let thickness: Vec<[f32; MAX_LAYERS]> = (0..w * h)
+            .map(|i| {
+                let mut d = [0.0; MAX_LAYERS];
+                d[..2].copy_from_slice(&values[(i * 3) % values.len()]);
+                d
+            })
+            .collect();
+        let coverage: Vec<bool> = (0..w * h).map(|i| i % 4 != 1).collect();
+        let fitted = fit_textures(&model, w, h, &thickness, &coverage);
+        let grid = ThicknessGrid::build(&Directions::standard(), &model, &[1.1, 25.0]);
+        let dirs = Directions::standard();
+        for i in (0..w * h).filter(|&i| coverage[i]) {
+            let own = grid.fit(&dirs, &model, &thickness[i][..2]);
+            assert_eq!(fitted.materials[i], own.material, "texel {i}");
+            assert_eq!(
+                fitted.residual[i].to_bits(),
+                own.residual.to_bits(),
+                "texel {i}"
+            );
+        }
+        assert_eq!(fitted.stats.texels, coverage.iter().filter(|&&c| c).count());
     }
 }
