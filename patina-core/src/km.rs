@@ -69,13 +69,36 @@ const SERIES_BELOW: f32 = 1e-4;
 /// Kubelka-Munk coefficients of a material: absorption `k` and scattering `s`, per micrometre.
 ///
 /// Construct with [`Km::new`] (validated) or [`Km::new_unchecked`] (the fast path, for values
-/// already known to be finite and non-negative).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// already known to be finite and non-negative); read them back with [`Km::k`] and [`Km::s`].
+/// Construction also stores what [`Km::optics`] needs that does not depend on the thickness
+/// (`β = sqrt(K (K + 2S))` and `K + S`), so that a layer costs no square root per evaluation;
+/// the fields are private so that the two cannot disagree.
+#[derive(Clone, Copy)]
 pub struct Km<S> {
     /// Absorption coefficient K, per µm, per channel.
-    pub k: S,
+    k: S,
     /// Scattering coefficient S, per µm, per channel.
-    pub s: S,
+    s: S,
+    /// `β = sqrt(K) sqrt(K + 2S)` per channel (see [`beta4`]).
+    beta: S,
+    /// `K + S` per channel.
+    k_plus_s: S,
+}
+
+impl<S: fmt::Debug> fmt::Debug for Km<S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Km")
+            .field("k", &self.k)
+            .field("s", &self.s)
+            .finish()
+    }
+}
+
+/// Equal coefficients (the derived quantities follow from them).
+impl<S: PartialEq> PartialEq for Km<S> {
+    fn eq(&self, o: &Self) -> bool {
+        self.k == o.k && self.s == o.s
+    }
 }
 
 /// Reflectance and transmittance of a layer or of a stack of layers.
@@ -163,7 +186,8 @@ pub(crate) fn check_non_negative<S: Spectrum>(field: &'static str, v: S) -> Resu
 #[inline]
 #[must_use]
 pub fn layer_rt(k: f32, s: f32, d: f32) -> (f32, f32) {
-    let (r, t) = layer_rt4(F4::splat(k), F4::splat(s), d);
+    let (k4, s4) = (F4::splat(k), F4::splat(s));
+    let (r, t) = layer_rt4(k4 + s4, s4, beta4(k4, s4), d, 0b0001);
     (r.lane0(), t.lane0())
 }
 
@@ -173,16 +197,37 @@ fn beta(k: f32, s: f32) -> f32 {
     libm::sqrtf(k) * libm::sqrtf(k + 2.0 * s)
 }
 
-/// The kernel for four channels at once: straight-line lane-wise code (selects, no branches)
-/// so that it vectorises, with a single division on its critical path.
+/// The kernel for four channels at once, from `K + S`, `S` and `β`: straight-line lane-wise
+/// code (selects, no branches on values) so that it vectorises, with a single division on its
+/// critical path. `live` has bit `i` set when lane `i` is a real channel (the others are
+/// padding, whose results are discarded).
 ///
 /// With `w = 1/q = num/den`, `R = S den / D` and `T = e num / D` where
 /// `D = (K + S) den + c num`; `num` and `den` are chosen so that `den <= 1` and nothing
 /// overflows for inputs up to 1e30: `num = 2β, den = m` normally, and `num = 1/d,
-/// den = 1 - x + 2x²/3` (the series of `m / 2x`) when `x` is tiny.
+/// den = 1 - x + 2x²/3` (the series of `m / 2x`) when `x` is tiny. When no live lane is tiny
+/// (the common case) the series, `1/d` and the selects are skipped: the live lanes get the
+/// same operations, so the same bits, either way.
 #[inline(always)]
-fn layer_rt4(k: F4, s: F4, d: f32) -> (F4, F4) {
-    layer_rt4_beta(k, s, beta4(k, s), d)
+fn layer_rt4(k_plus_s: F4, s: F4, beta: F4, d: f32, live: u32) -> (F4, F4) {
+    let x = beta * d;
+    let (e, em1) = x.exp_neg(); // e^(-x), e^(-x) - 1
+    let m = -em1 * (em1 + 2.0); // 1 - e^(-2x), without cancellation for small x
+    let c = F4::splat(1.0) - m * 0.5; // cosh(x) e^(-x)
+    let num = beta * 2.0;
+    if x.lt_mask(SERIES_BELOW) & live == 0 {
+        let inv = F4::splat(1.0) / (k_plus_s * m + c * num);
+        return (s * m * inv, e * num * inv);
+    }
+    let recip_d = 1.0 / d; // +inf at d = 0
+    let series = F4::splat(1.0) - x + x * x * (2.0 / 3.0);
+    let num = x.select_lt(SERIES_BELOW, F4::splat(recip_d), num);
+    let den = x.select_lt(SERIES_BELOW, series, m);
+    let inv = F4::splat(1.0) / (k_plus_s * den + c * num); // 0 when num = inf (d = 0)
+    let r = s * den * inv;
+    // At num = inf (d = 0 or subnormal) the limit of e num / D is e = 1.
+    let t = num.select_lt(f32::INFINITY, e * num * inv, e);
+    (r, t)
 }
 
 /// `β = sqrt(K) sqrt(K + 2S)` of four channels (the product overflows f32 above ~1e19).
@@ -191,23 +236,15 @@ fn beta4(k: F4, s: F4) -> F4 {
     k.sqrt() * (k + s * 2.0).sqrt()
 }
 
-/// [`layer_rt4`] with `β` given (it depends on the material only, so callers that evaluate
-/// one material at many thicknesses compute it once).
+/// Bit `i` set for each lane `i` of the group at `base` that is a channel of `S`.
 #[inline(always)]
-fn layer_rt4_beta(k: F4, s: F4, beta: F4, d: f32) -> (F4, F4) {
-    let recip_d = 1.0 / d; // +inf at d = 0; off the critical path
-    let x = beta * d;
-    let (e, em1) = x.exp_neg(); // e^(-x), e^(-x) - 1
-    let m = -em1 * (em1 + 2.0); // 1 - e^(-2x), without cancellation for small x
-    let c = F4::splat(1.0) - m * 0.5; // cosh(x) e^(-x)
-    let series = F4::splat(1.0) - x + x * x * (2.0 / 3.0);
-    let num = x.select_lt(SERIES_BELOW, F4::splat(recip_d), beta * 2.0);
-    let den = x.select_lt(SERIES_BELOW, series, m);
-    let inv = F4::splat(1.0) / ((k + s) * den + c * num); // 0 when num = inf (d = 0)
-    let r = s * den * inv;
-    // At num = inf (d = 0 or subnormal) the limit of e num / D is e = 1.
-    let t = num.select_lt(f32::INFINITY, e * num * inv, e);
-    (r, t)
+const fn live_lanes<S: Spectrum>(base: usize) -> u32 {
+    let n = S::CHANNELS - base;
+    if n >= 4 {
+        0b1111
+    } else {
+        (1 << n) - 1
+    }
 }
 
 /// `R_inf` of one channel: `S / (K + S + β)`, the cancellation-free form of `a - b`.
@@ -228,15 +265,46 @@ impl<S: Spectrum> Km<S> {
     pub fn new(k: S, s: S) -> Result<Self, KmError> {
         check_non_negative("k", k)?;
         check_non_negative("s", s)?;
-        Ok(Km { k, s })
+        Ok(Self::new_unchecked(k, s))
     }
 
     /// Coefficients without validation: the fast path for values already known to be finite
     /// and non-negative. Other values give meaningless (possibly NaN) optics.
+    ///
+    /// Computes `β` and `K + S` for [`Self::optics`] (two square roots per four channels), so
+    /// it is not a `const fn`: build a material's coefficients once, not per evaluation.
     #[inline]
     #[must_use]
-    pub const fn new_unchecked(k: S, s: S) -> Self {
-        Km { k, s }
+    pub fn new_unchecked(k: S, s: S) -> Self {
+        let mut beta = k;
+        let mut k_plus_s = k;
+        let mut base = 0;
+        while base < S::CHANNELS {
+            let (k4, s4) = (F4::load(&k, base), F4::load(&s, base));
+            beta4(k4, s4).store(&mut beta, base);
+            (k4 + s4).store(&mut k_plus_s, base);
+            base += 4;
+        }
+        Km {
+            k,
+            s,
+            beta,
+            k_plus_s,
+        }
+    }
+
+    /// Absorption coefficient K, per µm, per channel.
+    #[inline]
+    #[must_use]
+    pub fn k(&self) -> S {
+        self.k
+    }
+
+    /// Scattering coefficient S, per µm, per channel.
+    #[inline]
+    #[must_use]
+    pub fn s(&self) -> S {
+        self.s
     }
 
     /// Optics of one layer of this material, `d` micrometres thick (`d` finite, `>= 0`).
@@ -245,42 +313,16 @@ impl<S: Spectrum> Km<S> {
     pub fn optics(&self, d: f32) -> Optics<S> {
         let mut r = self.k;
         let mut t = self.k;
-        // Four channels at a time; the padding lanes of the last group compute K = S = 0.
+        // Four channels at a time; the padding lanes of the last group (K = S = 0) compute
+        // values that are never stored.
         let mut base = 0;
         while base < S::CHANNELS {
-            let (r4, t4) = layer_rt4(F4::load(&self.k, base), F4::load(&self.s, base), d);
-            r4.store(&mut r, base);
-            t4.store(&mut t, base);
-            base += 4;
-        }
-        Optics { r, r_below: r, t }
-    }
-
-    /// `β = sqrt(K (K + 2S))` per channel, as [`Self::optics`] computes it.
-    #[inline]
-    pub(crate) fn beta(&self) -> S {
-        let mut b = self.k;
-        let mut base = 0;
-        while base < S::CHANNELS {
-            beta4(F4::load(&self.k, base), F4::load(&self.s, base)).store(&mut b, base);
-            base += 4;
-        }
-        b
-    }
-
-    /// [`Self::optics`] with `β` from [`Self::beta`]: the same bits, two square roots fewer
-    /// per four channels.
-    #[inline]
-    pub(crate) fn optics_with_beta(&self, beta: &S, d: f32) -> Optics<S> {
-        let mut r = self.k;
-        let mut t = self.k;
-        let mut base = 0;
-        while base < S::CHANNELS {
-            let (r4, t4) = layer_rt4_beta(
-                F4::load(&self.k, base),
+            let (r4, t4) = layer_rt4(
+                F4::load(&self.k_plus_s, base),
                 F4::load(&self.s, base),
-                F4::load(beta, base),
+                F4::load(&self.beta, base),
                 d,
+                live_lanes::<S>(base),
             );
             r4.store(&mut r, base);
             t4.store(&mut t, base);
@@ -319,7 +361,7 @@ impl<S: Spectrum> Km<S> {
             }
         }
         let k = r_inf.zip_map(s, |r, s| s * (1.0 - r) * (1.0 - r) / (2.0 * r));
-        Ok(Km { k, s })
+        Ok(Self::new_unchecked(k, s))
     }
 
     /// The coefficients of a layer `d` micrometres thick that reflects `r_white` over a white
@@ -366,7 +408,7 @@ impl<S: Spectrum> Km<S> {
             *s.channel_mut(i) = s_unit / d;
             *k.channel_mut(i) = s_unit * (a - 1.0) / d;
         }
-        Ok(Km { k, s })
+        Ok(Self::new_unchecked(k, s))
     }
 }
 
@@ -661,8 +703,16 @@ mod tests {
             let over_white = o.over(Optics::opaque(1.0)).r;
             let over_black = o.r;
             let back = Km::from_white_black(over_white, over_black, d).unwrap();
-            assert!((back.k - k).abs() < 2e-3 * (1.0 + k), "k {k} -> {}", back.k);
-            assert!((back.s - s).abs() < 2e-3 * (1.0 + s), "s {s} -> {}", back.s);
+            assert!(
+                (back.k() - k).abs() < 2e-3 * (1.0 + k),
+                "k {k} -> {}",
+                back.k()
+            );
+            assert!(
+                (back.s() - s).abs() < 2e-3 * (1.0 + s),
+                "s {s} -> {}",
+                back.s()
+            );
         }
     }
 

@@ -469,7 +469,7 @@ mod tests {
                 Preset::Conductor(c) => assert_eq!(c.name, name),
                 Preset::Layer(l) => {
                     assert_eq!(l.name, name);
-                    assert!(Km::new(l.km.k, l.km.s).is_ok());
+                    assert!(Km::new(l.km.k(), l.km.s()).is_ok());
                 }
             }
         }
@@ -551,7 +551,7 @@ mod tests {
             let (n_eff, k_eff) = csqrt(e);
             // K = 2α = 2 · 4πk/λ for diffuse flux, to the preset's rounding.
             let want_k = 2.0 * 4.0 * core::f64::consts::PI * k_eff / lambda[c];
-            let got = f64::from(p.km.k[c]);
+            let got = f64::from(p.km.k()[c]);
             assert!(
                 (got / want_k - 1.0).abs() < 5e-3,
                 "K {c}: {got} vs {want_k}"

@@ -224,6 +224,26 @@ impl F4 {
         }))
     }
 
+    /// Bit `i` set where lane `i` is `< limit` (NaN lanes clear).
+    #[inline(always)]
+    pub(crate) fn lt_mask(self, limit: f32) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline; MOVMSKPS returns a 4-bit mask.
+        unsafe {
+            sse::_mm_movemask_ps(sse::_mm_cmplt_ps(self.0, sse::_mm_set1_ps(limit))) as u32
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let mut m = 0;
+            for (i, a) in self.0.iter().enumerate() {
+                if *a < limit {
+                    m |= 1 << i;
+                }
+            }
+            m
+        }
+    }
+
     /// Lane-wise [`f32::clamp`]: `lo` below `lo`, `hi` above `hi`, NaN stays NaN.
     #[inline(always)]
     pub(crate) fn clamp_keep_nan(self, lo: f32, hi: f32) -> F4 {

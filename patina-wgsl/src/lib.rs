@@ -219,9 +219,9 @@ impl MaterialBuffers {
                 break;
             };
             let o = LAYERS_OFFSET + j * LAYER_SIZE;
-            w.rgb(o, &l.km.k);
+            w.rgb(o, &l.km.k());
             w.f32(o + 12, l.d_quarter);
-            w.rgb(o + 16, &l.km.s);
+            w.rgb(o + 16, &l.km.s());
             let (kind, param) = match l.lobe {
                 LobeParams::Ggx { alpha } => (0, alpha),
                 LobeParams::Phong { exponent } => (1, exponent),
@@ -399,8 +399,8 @@ mod tests {
         // porous film's effective index) buried under brochantite (n = 1.771): relative 1.905 / 1.771.
         let cu = materials::cuprite().layer();
         let o = LAYERS_OFFSET;
-        assert_eq!(f32_at(mb, o), cu.km.k.x);
-        assert_eq!(f32_at(mb, o + 16 + 8), cu.km.s.z);
+        assert_eq!(f32_at(mb, o), cu.km.k().x);
+        assert_eq!(f32_at(mb, o + 16 + 8), cu.km.s().z);
         assert_eq!((f32_at(mb, o + 28), u32_at(mb, o + 32)), (0.2, 0));
         assert_eq!((u32_at(mb, o + 36), f32_at(mb, o + 40)), (0, 1.905));
         assert!((f32_at(mb, o + 44) - 1.905 / 1.771).abs() < 1e-6);

@@ -28,8 +28,6 @@ use super::{
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct LayerData<S> {
     pub(super) km: Km<S>,
-    /// `β = sqrt(K (K + 2S))` of `km`, which does not depend on the thickness.
-    pub(super) beta: S,
     pub(super) shape: Shape,
     /// Fresnel against air; `mix` 0.
     pub(super) fresnel: LobeFresnel<S>,
@@ -189,7 +187,7 @@ impl<S: Spectrum> LayeredMaterial<S> {
             mix: 0.0,
         }; MAX_LAYERS];
         for (i, l) in layers.iter().enumerate() {
-            Km::new(l.km.k, l.km.s).map_err(|error| BsdfError::Km { layer: i, error })?;
+            Km::new(l.km.k(), l.km.s()).map_err(|error| BsdfError::Km { layer: i, error })?;
             shapes[i] = check_lobe(Some(i), l.interface.lobe)?;
             let (ior, fr) = match l.interface.fresnel {
                 Fresnel::Dielectric { ior } => {
@@ -299,7 +297,6 @@ impl<S: Spectrum> LayeredMaterial<S> {
         // layers below it need it as an exit weight.
         let mut data: [LayerData<S>; MAX_LAYERS] = core::array::from_fn(|i| LayerData {
             km: Km::new_unchecked(S::zero(), S::zero()),
-            beta: S::zero(),
             shape: shapes[i],
             fresnel: exposed[i],
             ior: iors[i],
@@ -317,7 +314,6 @@ impl<S: Spectrum> LayeredMaterial<S> {
         });
         for j in (0..count).rev() {
             data[j].km = layers[j].km;
-            data[j].beta = layers[j].km.beta();
             let above: [&Table<f32>; MAX_LAYERS] =
                 core::array::from_fn(|t| &data[t.max(j + 1).min(count - 1)].e_exp);
             let weights = if physical {
@@ -485,7 +481,7 @@ impl<S: Spectrum> LayeredMaterial<S> {
                 let mut optics = [Optics::<S>::clear(); MAX_LAYERS];
                 for i in 0..=t {
                     let l = &self.layers[i];
-                    optics[i] = l.km.optics_with_beta(&l.beta, d[i]);
+                    optics[i] = l.km.optics(d[i]);
                 }
                 if self.coupling == SpecularCoupling::Physical {
                     bsdf.physical(t, &w, &optics);
