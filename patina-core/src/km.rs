@@ -187,7 +187,7 @@ pub(crate) fn check_non_negative<S: Spectrum>(field: &'static str, v: S) -> Resu
 #[must_use]
 pub fn layer_rt(k: f32, s: f32, d: f32) -> (f32, f32) {
     let (k4, s4) = (F4::splat(k), F4::splat(s));
-    let (r, t) = layer_rt4(k4 + s4, s4, beta4(k4, s4), d, 0b0001);
+    let (r, t) = layer_rt4(k4 + s4, s4, beta4(k4, s4), d);
     (r.lane0(), t.lane0())
 }
 
@@ -199,23 +199,22 @@ fn beta(k: f32, s: f32) -> f32 {
 
 /// The kernel for four channels at once, from `K + S`, `S` and `β`: straight-line lane-wise
 /// code (selects, no branches on values) so that it vectorises, with a single division on its
-/// critical path. `live` has bit `i` set when lane `i` is a real channel (the others are
-/// padding, whose results are discarded).
+/// critical path.
 ///
 /// With `w = 1/q = num/den`, `R = S den / D` and `T = e num / D` where
 /// `D = (K + S) den + c num`; `num` and `den` are chosen so that `den <= 1` and nothing
 /// overflows for inputs up to 1e30: `num = 2β, den = m` normally, and `num = 1/d,
-/// den = 1 - x + 2x²/3` (the series of `m / 2x`) when `x` is tiny. When no live lane is tiny
-/// (the common case) the series, `1/d` and the selects are skipped: the live lanes get the
-/// same operations, so the same bits, either way.
+/// den = 1 - x + 2x²/3` (the series of `m / 2x`) when `x` is tiny. When no lane is tiny (the
+/// common case; padding lanes repeat a channel, see [`F4::load`]) the series, `1/d` and the
+/// selects are skipped: every lane gets the same operations, so the same bits, either way.
 #[inline(always)]
-fn layer_rt4(k_plus_s: F4, s: F4, beta: F4, d: f32, live: u32) -> (F4, F4) {
+fn layer_rt4(k_plus_s: F4, s: F4, beta: F4, d: f32) -> (F4, F4) {
     let x = beta * d;
     let (e, em1) = x.exp_neg(); // e^(-x), e^(-x) - 1
     let m = -em1 * (em1 + 2.0); // 1 - e^(-2x), without cancellation for small x
     let c = F4::splat(1.0) - m * 0.5; // cosh(x) e^(-x)
     let num = beta * 2.0;
-    if x.lt_mask(SERIES_BELOW) & live == 0 {
+    if x.lt_mask(SERIES_BELOW) == 0 {
         let inv = F4::splat(1.0) / (k_plus_s * m + c * num);
         return (s * m * inv, e * num * inv);
     }
@@ -234,17 +233,6 @@ fn layer_rt4(k_plus_s: F4, s: F4, beta: F4, d: f32, live: u32) -> (F4, F4) {
 #[inline(always)]
 fn beta4(k: F4, s: F4) -> F4 {
     k.sqrt() * (k + s * 2.0).sqrt()
-}
-
-/// Bit `i` set for each lane `i` of the group at `base` that is a channel of `S`.
-#[inline(always)]
-const fn live_lanes<S: Spectrum>(base: usize) -> u32 {
-    let n = S::CHANNELS - base;
-    if n >= 4 {
-        0b1111
-    } else {
-        (1 << n) - 1
-    }
 }
 
 /// `R_inf` of one channel: `S / (K + S + β)`, the cancellation-free form of `a - b`.
@@ -313,8 +301,8 @@ impl<S: Spectrum> Km<S> {
     pub fn optics(&self, d: f32) -> Optics<S> {
         let mut r = self.k;
         let mut t = self.k;
-        // Four channels at a time; the padding lanes of the last group (K = S = 0) compute
-        // values that are never stored.
+        // Four channels at a time; the padding lanes of the last group repeat its last
+        // channel, and their results are not stored.
         let mut base = 0;
         while base < S::CHANNELS {
             let (r4, t4) = layer_rt4(
@@ -322,7 +310,6 @@ impl<S: Spectrum> Km<S> {
                 F4::load(&self.s, base),
                 F4::load(&self.beta, base),
                 d,
-                live_lanes::<S>(base),
             );
             r4.store(&mut r, base);
             t4.store(&mut t, base);

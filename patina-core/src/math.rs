@@ -158,7 +158,11 @@ impl F4 {
         F4(self.0.map(|a| if a < v { a } else { v }))
     }
 
-    /// Channels `base..base + 4` of `v`, zero-padded past its last channel.
+    /// Channels `base..base + 4` of `v`; past its last channel, the lanes repeat that channel.
+    ///
+    /// Repeating a channel (rather than padding with zeros) keeps every lane a value the
+    /// kernels are valid for, so a lane-wise test over all four lanes is a test over the
+    /// channels; and a spectrum that was just stored from a register reloads with one shuffle.
     #[inline(always)]
     pub(crate) fn load<S: Spectrum>(v: &S, base: usize) -> F4 {
         if let Some(c) = v.as_channels() {
@@ -171,11 +175,7 @@ impl F4 {
             }
         }
         F4::new(core::array::from_fn(|j| {
-            if base + j < S::CHANNELS {
-                v.channel(base + j)
-            } else {
-                0.0
-            }
+            v.channel((base + j).min(S::CHANNELS - 1))
         }))
     }
 
@@ -241,6 +241,38 @@ impl F4 {
                 }
             }
             m
+        }
+    }
+
+    /// Lanes that are finite and `> 0` kept, the others (NaN, negative, zero, infinite) set
+    /// to `+0.0`; and bit `i` set where lane `i` was kept.
+    #[inline(always)]
+    pub(crate) fn positive_finite_or_zero(self) -> (F4, u32) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline. Both comparisons are false for NaN.
+        unsafe {
+            let keep = sse::_mm_and_ps(
+                sse::_mm_cmplt_ps(sse::_mm_setzero_ps(), self.0),
+                sse::_mm_cmplt_ps(self.0, sse::_mm_set1_ps(f32::INFINITY)),
+            );
+            (
+                F4(sse::_mm_and_ps(keep, self.0)),
+                sse::_mm_movemask_ps(keep) as u32,
+            )
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let mut m = 0;
+            let v = core::array::from_fn(|i| {
+                let a = self.0[i];
+                if a > 0.0 && a < f32::INFINITY {
+                    m |= 1 << i;
+                    a
+                } else {
+                    0.0
+                }
+            });
+            (F4(v), m)
         }
     }
 

@@ -442,16 +442,19 @@ impl<S: Spectrum> LayeredMaterial<S> {
     /// (map data may contain them; the renderer should not crash on it).
     #[must_use]
     pub fn at(&self, thickness: &[f32]) -> LayeredBsdf<'_, S> {
-        let mut d = [0.0f32; MAX_LAYERS];
-        let mut top = None;
-        #[allow(clippy::needless_range_loop)] // i indexes `thickness` (maybe shorter) and `d`
-        for i in 0..self.count {
-            let v = thickness.get(i).copied().unwrap_or(0.0);
-            d[i] = if v.is_finite() && v > 0.0 { v } else { 0.0 };
-            if d[i] > 0.0 {
-                top = Some(i);
+        // All four thicknesses in one register: entries past the layers (or missing) are 0,
+        // and so are NaN, negative and infinite ones; bit `i` of `present` is `d[i] > 0`.
+        let raw: [f32; MAX_LAYERS] = core::array::from_fn(|i| {
+            if i < self.count {
+                thickness.get(i).copied().unwrap_or(0.0)
+            } else {
+                0.0
             }
-        }
+        });
+        let (d, present) = F4::new(raw).positive_finite_or_zero();
+        let d = d.to_array();
+        // The topmost layer with `d > 0`.
+        let top = (present != 0).then(|| (u32::BITS - 1 - present.leading_zeros()) as usize);
         let mut bsdf = LayeredBsdf {
             material: self,
             lobes: [ActiveLobe {
