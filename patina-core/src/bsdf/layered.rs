@@ -333,14 +333,18 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
             return None;
         }
         let target = u_lobe.clamp(0.0, 1.0) * probs.1;
+        // The first lobe whose bin's upper end lies above the target, diffuse if none: found
+        // with selects rather than an early exit, whose branch the lobe choice would make
+        // unpredictable (the same running sums, so the same choice).
+        let mut ends = [0.0f32; MAX_LOBES];
         let mut acc = 0.0;
+        for (e, p) in ends.iter_mut().zip(&probs.0[..self.count]) {
+            acc += *p;
+            *e = acc;
+        }
         let mut chosen = MAX_LOBES; // diffuse unless a specular lobe's bin holds the target
-        for k in 0..self.count {
-            acc += probs.0[k];
-            if target < acc {
-                chosen = k;
-                break;
-            }
+        for k in (0..self.count).rev() {
+            chosen = if target < ends[k] { k } else { chosen };
         }
         let wi = if chosen < MAX_LOBES {
             self.lobes[chosen].shape.sample(wo, u)
