@@ -40,11 +40,6 @@ pub(crate) struct Table<T> {
 /// An all-zero table, for lobes and exits that have none.
 pub(crate) static ZERO_TABLE: Table<f32> = Table { v: [0.0; TABLE_N] };
 
-/// An all-zero interleaved table (the placeholder of an unused escape).
-pub(crate) static ZERO_TABLE4: Table<[f32; 4]> = Table {
-    v: [[0.0; 4]; TABLE_N],
-};
-
 impl<T: Spectrum> Table<T> {
     /// The table whose node `i` is `f(i)`.
     pub(crate) fn from_fn(f: impl FnMut(usize) -> T) -> Self {

@@ -48,9 +48,9 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                 exponent: 0.0,
                 roughness: 1.0,
             }; MAX_LAYERS + 1],
-            count: self.count,
+            count: self.lobes().len(),
         };
-        for (o, l) in out.lobes.iter_mut().zip(&self.lobes[..self.count]) {
+        for (o, l) in out.lobes.iter_mut().zip(self.lobes()) {
             let c = if l.coupled { x1 * x1 } else { 1.0 };
             o.color = l.weight.mul(l.fresnel.eval_mix(1.0, l.albedo.mix)).scale(c);
             (o.exponent, o.roughness) = match l.shape {

@@ -238,7 +238,7 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
         }
         let target = u_lobe.clamp(0.0, 1.0) * total;
         let mut acc = 0.0;
-        for (k, v) in p[..self.count].iter().enumerate() {
+        for (k, v) in p[..self.lobes().len()].iter().enumerate() {
             acc += v;
             if target < acc {
                 return Some(k);

@@ -8,6 +8,8 @@
 //! each lobe's shape between the value and the density.
 
 use core::f32::consts::FRAC_1_PI;
+use core::fmt;
+use core::mem::MaybeUninit;
 use glam::{Vec2, Vec3};
 
 use crate::math::F4;
@@ -27,13 +29,7 @@ pub(super) struct AlbedoRef<'a> {
     pub(super) mix: f32,
 }
 
-impl<'a> AlbedoRef<'a> {
-    pub(super) const NONE: AlbedoRef<'static> = AlbedoRef {
-        exposed: &ZERO_TABLE,
-        buried: &ZERO_TABLE,
-        mix: 0.0,
-    };
-
+impl AlbedoRef<'_> {
     #[inline(always)]
     fn at(&self, loc: (usize, f32)) -> f32 {
         if self.mix <= 0.0 {
@@ -77,15 +73,21 @@ pub(super) struct Escape<'a, S> {
 }
 
 /// The BSDF at one shading point. See the [module documentation](super).
-#[derive(Clone, Copy, Debug)]
+///
+/// The lobe and escape arrays are filled from the front by [`Self::push`] and
+/// [`Self::push_escape`] and read only up to their counts, so the rest is left uninitialised:
+/// `at()` builds one of these per shading point, and filling ~600 bytes of placeholders cost
+/// it ~80 instructions.
 pub struct LayeredBsdf<'a, S> {
     pub(super) material: &'a LayeredMaterial<S>,
-    pub(super) lobes: [ActiveLobe<'a, S>; MAX_LOBES],
-    pub(super) count: usize,
+    /// Initialised below `count`.
+    lobes: [MaybeUninit<ActiveLobe<'a, S>>; MAX_LOBES],
+    count: usize,
     /// The buried lobes' exit-weighted albedos, for `y(μ)` (Physical).
     /// At most one per buried interface and the metal: never the top interface.
-    pub(super) escapes: [Escape<'a, S>; MAX_LAYERS],
-    pub(super) escape_count: usize,
+    /// Initialised below `escape_count`.
+    escapes: [MaybeUninit<Escape<'a, S>>; MAX_LAYERS],
+    escape_count: usize,
     /// Diffuse coefficient: `f_d = y(μo) y(μi) diffuse`.
     pub(super) diffuse: S,
     /// The diffuse term's albedo at `wo` is `y(μo) diffuse_albedo`.
@@ -96,10 +98,65 @@ pub struct LayeredBsdf<'a, S> {
     pub(super) exit_table: &'a Table<f32>,
 }
 
+impl<S: Spectrum> Clone for LayeredBsdf<'_, S> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<S: Spectrum> Copy for LayeredBsdf<'_, S> {}
+
+impl<S: Spectrum> fmt::Debug for LayeredBsdf<'_, S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("LayeredBsdf")
+            .field("material", &self.material)
+            .field("lobes", &self.lobes())
+            .field("escapes", &self.escapes())
+            .field("diffuse", &self.diffuse)
+            .field("diffuse_albedo", &self.diffuse_albedo)
+            .field("exit_w", &self.exit_w)
+            .field("exit_table", &self.exit_table)
+            .finish()
+    }
+}
+
 impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
+    /// A BSDF of `material` with no lobes, no escapes and no diffuse term, for `at()` to fill.
+    #[inline(always)]
+    pub(super) fn empty(material: &'a LayeredMaterial<S>) -> Self {
+        LayeredBsdf {
+            material,
+            lobes: [MaybeUninit::uninit(); MAX_LOBES],
+            count: 0,
+            escapes: [MaybeUninit::uninit(); MAX_LAYERS],
+            escape_count: 0,
+            diffuse: S::zero(),
+            diffuse_albedo: S::zero(),
+            exit_w: 0.0,
+            exit_table: &ZERO_TABLE,
+        }
+    }
+
+    /// The active lobes (top interface first).
+    #[inline(always)]
+    pub(super) fn lobes(&self) -> &[ActiveLobe<'a, S>] {
+        let n = self.count.min(MAX_LOBES);
+        // SAFETY: `push` is the only writer; it initialises entry `count` before incrementing
+        // `count`, so entries `..count` are initialised. `MaybeUninit<T>` has the layout of `T`.
+        unsafe { core::slice::from_raw_parts(self.lobes.as_ptr().cast(), n) }
+    }
+
+    /// The escapes (Physical), in the order of their lobes.
+    #[inline(always)]
+    pub(super) fn escapes(&self) -> &[Escape<'a, S>] {
+        let n = self.escape_count.min(MAX_LAYERS);
+        // SAFETY: as in `lobes`, with `push_escape` the only writer.
+        unsafe { core::slice::from_raw_parts(self.escapes.as_ptr().cast(), n) }
+    }
+
     pub(super) fn push(&mut self, lobe: ActiveLobe<'a, S>) {
         if lobe.weight_mean > 0.0 && self.count < MAX_LOBES {
-            self.lobes[self.count] = lobe;
+            self.lobes[self.count] = MaybeUninit::new(lobe);
             self.count += 1;
         }
     }
@@ -160,7 +217,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
 
     pub(super) fn push_escape(&mut self, e: Escape<'a, S>) {
         if e.weight.mean() > 0.0 && self.escape_count < MAX_LAYERS {
-            self.escapes[self.escape_count] = e;
+            self.escapes[self.escape_count] = MaybeUninit::new(e);
             self.escape_count += 1;
         }
     }
@@ -190,7 +247,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
             return (x, S::splat(x));
         }
         let mut s = S::zero();
-        for e in &self.escapes[..self.escape_count] {
+        for e in self.escapes() {
             let g = match e.tables {
                 EscapeTables::Scalar(t) => {
                     // All four tables in one register; summed in table order, as four scalar
@@ -232,7 +289,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         let loc = locate(wo.z);
         let mut p = [0.0f32; MAX_LOBES + 1];
         let mut total = 0.0;
-        for (k, l) in self.lobes[..self.count].iter().enumerate() {
+        for (k, l) in self.lobes().iter().enumerate() {
             let e = l.albedo.at(loc);
             // A small floor keeps every active lobe sampleable even where its table is ~0.
             let v = l.weight_mean * (e.max(0.0) + 1e-4) * if l.coupled { xo } else { 1.0 };
@@ -262,7 +319,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         };
         let mut f = S::zero();
         let mut pdf = 0.0f32;
-        for (k, l) in self.lobes[..self.count].iter().enumerate() {
+        for (k, l) in self.lobes().iter().enumerate() {
             let (v, pk) = l.shape.eval_pdf(wo, wi, h);
             if F {
                 let c = if l.coupled { xo * xi } else { 1.0 };
@@ -347,7 +404,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
             chosen = if target < ends[k] { k } else { chosen };
         }
         let wi = if chosen < MAX_LOBES {
-            self.lobes[chosen].shape.sample(wo, u)
+            self.lobes()[chosen].shape.sample(wo, u)
         } else {
             sampling::cosine_hemisphere(u)
         };

@@ -13,14 +13,14 @@ use crate::km::{Km, Optics};
 use crate::math::F4;
 use crate::spectrum::Spectrum;
 
-use super::albedo::{integrate, Table, ZERO_TABLE, ZERO_TABLE4};
+use super::albedo::{integrate, Table};
 use super::fresnel;
-use super::layered::{ActiveLobe, AlbedoRef, Escape, EscapeTables, LayeredBsdf};
+use super::layered::LayeredBsdf;
 use super::lobes::{LobeFresnel, Shape};
 use super::microfacet::ALPHA_MIN;
 use super::phong::PHONG_MAX;
 use super::{
-    BsdfError, Fresnel, Layer, Lobe, SpecularCoupling, Substrate, MAX_LAYERS, MAX_LOBES,
+    BsdfError, Fresnel, Layer, Lobe, SpecularCoupling, Substrate, MAX_LAYERS,
     PRESENCE_WAVELENGTH_UM,
 };
 
@@ -455,28 +455,7 @@ impl<S: Spectrum> LayeredMaterial<S> {
         let d = d.to_array();
         // The topmost layer with `d > 0`.
         let top = (present != 0).then(|| (u32::BITS - 1 - present.leading_zeros()) as usize);
-        let mut bsdf = LayeredBsdf {
-            material: self,
-            lobes: [ActiveLobe {
-                shape: Shape::Ggx(1.0),
-                fresnel: &self.layers[0].fresnel,
-                weight: S::zero(),
-                weight_mean: 0.0,
-                coupled: false,
-                albedo: AlbedoRef::NONE,
-            }; MAX_LOBES],
-            count: 0,
-            escapes: [Escape {
-                weight: S::zero(),
-                coef: [0.0; 4],
-                tables: EscapeTables::Scalar(&ZERO_TABLE4),
-            }; MAX_LAYERS],
-            escape_count: 0,
-            diffuse: S::zero(),
-            diffuse_albedo: S::zero(),
-            exit_w: 0.0,
-            exit_table: &ZERO_TABLE,
-        };
+        let mut bsdf = LayeredBsdf::empty(self);
         match top {
             None => bsdf.bare_substrate(),
             Some(t) => {
