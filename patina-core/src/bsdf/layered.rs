@@ -235,7 +235,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     /// `x(μ)` and `y(μ) = x(μ) (1 - S(μ))`: the share of light entering at `μ` that is neither
     /// reflected by the top lobe nor by a buried lobe, and so feeds the diffuse term (both 1
     /// outside Physical; `y = x` without buried lobes).
-    #[inline]
+    #[inline(always)]
     pub(super) fn exits(&self, mu: f32) -> (f32, S) {
         if !(self.exit_w > 0.0) && self.escape_count == 0 {
             return (1.0, S::splat(1.0)); // outside Physical: no table to look up
