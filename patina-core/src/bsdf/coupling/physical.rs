@@ -93,6 +93,7 @@ struct FoldInterface {
 /// gives it reflectance `1 - (1 - r) q`. When the upper layer is the denser one nothing
 /// changes: light that came in through the top lies inside the cone `sin θ < 1 / n_above`,
 /// narrower than the critical cone `n_below / n_above`, so it does not reflect totally.
+#[inline(always)]
 fn diffuse_interface(r: f32, w: f32, n_below: f32, n_above: f32, wa: f32) -> FoldInterface {
     // (r from below, t up); from above it is always (r, 1 - r).
     let below = |n_above: f32| -> [f32; 2] {
