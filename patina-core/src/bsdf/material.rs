@@ -13,14 +13,14 @@ use crate::km::{Km, Optics};
 use crate::math::F4;
 use crate::spectrum::Spectrum;
 
-use super::albedo::{integrate, Table, ZERO_TABLE, ZERO_TABLE4};
+use super::albedo::{integrate, Table};
 use super::fresnel;
-use super::layered::{ActiveLobe, AlbedoRef, Escape, EscapeTables, LayeredBsdf};
+use super::layered::LayeredBsdf;
 use super::lobes::{LobeFresnel, Shape};
 use super::microfacet::ALPHA_MIN;
 use super::phong::PHONG_MAX;
 use super::{
-    BsdfError, Fresnel, Layer, Lobe, SpecularCoupling, Substrate, MAX_LAYERS, MAX_LOBES,
+    BsdfError, Fresnel, Layer, Lobe, SpecularCoupling, Substrate, MAX_LAYERS,
     PRESENCE_WAVELENGTH_UM,
 };
 
@@ -28,8 +28,6 @@ use super::{
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct LayerData<S> {
     pub(super) km: Km<S>,
-    /// `β = sqrt(K (K + 2S))` of `km`, which does not depend on the thickness.
-    pub(super) beta: S,
     pub(super) shape: Shape,
     /// Fresnel against air; `mix` 0.
     pub(super) fresnel: LobeFresnel<S>,
@@ -189,7 +187,7 @@ impl<S: Spectrum> LayeredMaterial<S> {
             mix: 0.0,
         }; MAX_LAYERS];
         for (i, l) in layers.iter().enumerate() {
-            Km::new(l.km.k, l.km.s).map_err(|error| BsdfError::Km { layer: i, error })?;
+            Km::new(l.km.k(), l.km.s()).map_err(|error| BsdfError::Km { layer: i, error })?;
             shapes[i] = check_lobe(Some(i), l.interface.lobe)?;
             let (ior, fr) = match l.interface.fresnel {
                 Fresnel::Dielectric { ior } => {
@@ -299,7 +297,6 @@ impl<S: Spectrum> LayeredMaterial<S> {
         // layers below it need it as an exit weight.
         let mut data: [LayerData<S>; MAX_LAYERS] = core::array::from_fn(|i| LayerData {
             km: Km::new_unchecked(S::zero(), S::zero()),
-            beta: S::zero(),
             shape: shapes[i],
             fresnel: exposed[i],
             ior: iors[i],
@@ -317,7 +314,6 @@ impl<S: Spectrum> LayeredMaterial<S> {
         });
         for j in (0..count).rev() {
             data[j].km = layers[j].km;
-            data[j].beta = layers[j].km.beta();
             let above: [&Table<f32>; MAX_LAYERS] =
                 core::array::from_fn(|t| &data[t.max(j + 1).min(count - 1)].e_exp);
             let weights = if physical {
@@ -446,38 +442,20 @@ impl<S: Spectrum> LayeredMaterial<S> {
     /// (map data may contain them; the renderer should not crash on it).
     #[must_use]
     pub fn at(&self, thickness: &[f32]) -> LayeredBsdf<'_, S> {
-        let mut d = [0.0f32; MAX_LAYERS];
-        let mut top = None;
-        #[allow(clippy::needless_range_loop)] // i indexes `thickness` (maybe shorter) and `d`
-        for i in 0..self.count {
-            let v = thickness.get(i).copied().unwrap_or(0.0);
-            d[i] = if v.is_finite() && v > 0.0 { v } else { 0.0 };
-            if d[i] > 0.0 {
-                top = Some(i);
+        // All four thicknesses in one register: entries past the layers (or missing) are 0,
+        // and so are NaN, negative and infinite ones; bit `i` of `present` is `d[i] > 0`.
+        let raw: [f32; MAX_LAYERS] = core::array::from_fn(|i| {
+            if i < self.count {
+                thickness.get(i).copied().unwrap_or(0.0)
+            } else {
+                0.0
             }
-        }
-        let mut bsdf = LayeredBsdf {
-            material: self,
-            lobes: [ActiveLobe {
-                shape: Shape::Ggx(1.0),
-                fresnel: &self.layers[0].fresnel,
-                weight: S::zero(),
-                weight_mean: 0.0,
-                coupled: false,
-                albedo: AlbedoRef::NONE,
-            }; MAX_LOBES],
-            count: 0,
-            escapes: [Escape {
-                weight: S::zero(),
-                coef: [0.0; 4],
-                tables: EscapeTables::Scalar(&ZERO_TABLE4),
-            }; MAX_LAYERS],
-            escape_count: 0,
-            diffuse: S::zero(),
-            diffuse_albedo: S::zero(),
-            exit_w: 0.0,
-            exit_table: &ZERO_TABLE,
-        };
+        });
+        let (d, present) = F4::new(raw).positive_finite_or_zero();
+        let d = d.to_array();
+        // The topmost layer with `d > 0`.
+        let top = (present != 0).then(|| (u32::BITS - 1 - present.leading_zeros()) as usize);
+        let mut bsdf = LayeredBsdf::empty(self);
         match top {
             None => bsdf.bare_substrate(),
             Some(t) => {
@@ -485,7 +463,7 @@ impl<S: Spectrum> LayeredMaterial<S> {
                 let mut optics = [Optics::<S>::clear(); MAX_LAYERS];
                 for i in 0..=t {
                     let l = &self.layers[i];
-                    optics[i] = l.km.optics_with_beta(&l.beta, d[i]);
+                    optics[i] = l.km.optics(d[i]);
                 }
                 if self.coupling == SpecularCoupling::Physical {
                     bsdf.physical(t, &w, &optics);
