@@ -579,6 +579,7 @@ fn growth_models_on_a_plate() {
         lights: &lights,
         materials: &surfaces,
         max_depth: MAX_DEPTH,
+        light_sampling: render::LightSampling::All,
     };
     let settings = RenderSettings { spp: 32, seed: 3 };
     let (film, stats) = render::render(&input, settings, &|_, _| {}).unwrap();

@@ -32,6 +32,10 @@ both renderers can be timed on identical materials:
 
     python3 tools/mitsuba_render_bench.py --write-patina-scene /tmp/statue_copper.toml
     patina render /tmp/statue_copper.toml ...   # the CLI's own timing
+
+`--light-sampling one` writes that scene with `light_sampling = "one"`: one shadow ray per
+vertex, as Mitsuba's `path` integrator traces (it picks one emitter per vertex); the default
+`all` traces one per light (sun and sky: two).
 """
 
 import argparse
@@ -159,7 +163,7 @@ def mitsuba_scene(mi, scene, size, spp, depth, mesh_only):
     return mi.load_dict(d)
 
 
-def write_patina_scene(scene, path, mesh_only, size, spp, depth):
+def write_patina_scene(scene, path, mesh_only, size, spp, depth, light_sampling="all"):
     """A Patina scene with the statue as the same plain rough copper, no aging."""
     f = lambda v: ", ".join(repr(float(x)) for x in v)  # noqa: E731
     eye = mesh_only_eye(scene) if mesh_only else scene["eye"]
@@ -213,7 +217,14 @@ def write_patina_scene(scene, path, mesh_only, size, spp, depth):
             'material = "ground"',
             "",
         ]
-    lines += ["[render]", f"spp = {spp}", f"max_depth = {depth}", "seed = 1", ""]
+    lines += [
+        "[render]",
+        f"spp = {spp}",
+        f"max_depth = {depth}",
+        "seed = 1",
+        f'light_sampling = "{light_sampling}"',
+        "",
+    ]
     tmp = path + ".tmp"
     with open(tmp, "w") as out:
         out.write("\n".join(lines))
@@ -232,13 +243,21 @@ def main():
     ap.add_argument("--mesh-only", action="store_true")
     ap.add_argument("--out", default="mitsuba_statue.exr")
     ap.add_argument("--write-patina-scene", metavar="PATH")
+    ap.add_argument(
+        "--light-sampling",
+        choices=["all", "one"],
+        default="all",
+        help="Patina scene only: shadow rays to every light per vertex, or to one",
+    )
     a = ap.parse_args()
     if a.size < 1 or a.spp < 1 or a.depth < 1 or a.runs < 1:
         sys.exit("--size, --spp, --depth and --runs must be >= 1")
 
     scene = load_scene(a.scene)
     if a.write_patina_scene:
-        write_patina_scene(scene, a.write_patina_scene, a.mesh_only, a.size, a.spp, a.depth)
+        write_patina_scene(
+            scene, a.write_patina_scene, a.mesh_only, a.size, a.spp, a.depth, a.light_sampling
+        )
         print(f"wrote {a.write_patina_scene}")
         return
 

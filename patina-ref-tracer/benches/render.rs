@@ -11,6 +11,11 @@
 //! `PATINA_PROFILE_RENDER=copper` renders that workload with the statue as the plain rough copper
 //! conductor of `tools/mitsuba_render_bench.py` (GGX alpha 0.2, no maps): the materials Mitsuba 3
 //! is timed with, so the profile shows where Patina's time goes on the peer comparison's work.
+//! A value containing `one` (`PATINA_PROFILE_RENDER=copper,one`, `=1,one`) renders with one light
+//! per vertex ([`LightSampling::One`], Mitsuba's estimator) instead of every light.
+//!
+//! `statue_copper_512_16spp_depth3` times the plain copper at the benchmark's size with each
+//! [`LightSampling`]: the render stage of the Mitsuba 3 comparison.
 
 use std::path::Path;
 
@@ -18,12 +23,18 @@ use divan::Bencher;
 use glam::Vec3;
 use patina_ref_tracer::bake::no_progress;
 use patina_ref_tracer::pipeline;
-use patina_ref_tracer::render::{RenderSettings, SurfaceMaterial};
+use patina_ref_tracer::render::{LightSampling, RenderSettings, SurfaceMaterial};
 use patina_ref_tracer::scene::{ConductorIor, ConductorMaterial, Material, Scene};
 
 fn main() {
     if let Some(mode) = std::env::var_os("PATINA_PROFILE_RENDER") {
-        profile_render(mode == "copper");
+        let mode = mode.to_string_lossy();
+        let sampling = if mode.contains("one") {
+            LightSampling::One
+        } else {
+            LightSampling::All
+        };
+        profile_render(mode.contains("copper"), sampling);
         return;
     }
     divan::main();
@@ -86,11 +97,12 @@ fn plain_copper(mut p: Prepared) -> Prepared {
 }
 
 /// One small render for profilers (see the module docs); `copper`: the plain-copper materials.
-fn profile_render(copper: bool) {
+fn profile_render(copper: bool, sampling: LightSampling) {
     let mut p = prepare(128, 128, 4);
     if copper {
         p = plain_copper(p);
     }
+    p.scene.render.light_sampling = sampling;
     let settings = RenderSettings { spp: 4, seed: 1 };
     let (film, stats) = pipeline::render_scene(
         &p.scene,
@@ -101,7 +113,19 @@ fn profile_render(copper: bool) {
         &no_progress,
     )
     .expect("render");
-    eprintln!("{} rays, mean {}", stats.rays, film.mean());
+    // FNV-1a over the pixels' bits: equal hashes, bit-identical images.
+    let hash = film
+        .pixels()
+        .iter()
+        .flat_map(|p| p.to_array())
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+            (h ^ u64::from(v.to_bits())).wrapping_mul(0x0100_0000_01b3)
+        });
+    eprintln!(
+        "{} rays, mean {}, image hash {hash:016x}",
+        stats.rays,
+        film.mean()
+    );
 }
 
 #[divan::bench(sample_count = 3, sample_size = 1)]
@@ -117,6 +141,26 @@ fn statue_512_16spp_depth3(b: Bencher) {
         let (film, stats) =
             pipeline::render_scene(&scene, &world, &camera, &materials, settings, &no_progress)
                 .expect("render");
+        eprintln!("{:.1} Mrays/s", stats.mrays_per_second());
+        film
+    });
+}
+
+#[divan::bench(args = [LightSampling::All, LightSampling::One], sample_count = 3, sample_size = 1)]
+fn statue_copper_512_16spp_depth3(b: Bencher, sampling: LightSampling) {
+    let mut p = plain_copper(prepare(512, 512, 32));
+    p.scene.render.light_sampling = sampling;
+    let settings = RenderSettings { spp: 16, seed: 1 };
+    b.bench(|| {
+        let (film, stats) = pipeline::render_scene(
+            &p.scene,
+            &p.world,
+            &p.camera,
+            &p.materials,
+            settings,
+            &no_progress,
+        )
+        .expect("render");
         eprintln!("{:.1} Mrays/s", stats.mrays_per_second());
         film
     });

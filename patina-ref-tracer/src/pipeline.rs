@@ -445,6 +445,7 @@ pub fn render_scene(
         lights: &scene.lights,
         materials,
         max_depth: scene.render.max_depth,
+        light_sampling: scene.render.light_sampling,
     };
     render::render(&input, settings, progress)
 }

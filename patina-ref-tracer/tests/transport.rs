@@ -33,7 +33,9 @@ use patina_ref_tracer::bake::{
     bake_screen, bake_texture, exposure_at, no_progress, BakeOptions, TextureLayout,
 };
 use patina_ref_tracer::geometry::{Mesh, Plane, Sphere, World, WorldBuilder};
-use patina_ref_tracer::render::{self, Film, Light, RenderInput, RenderSettings, SurfaceMaterial};
+use patina_ref_tracer::render::{
+    self, Film, Light, LightSampling, RenderInput, RenderSettings, SurfaceMaterial,
+};
 use patina_ref_tracer::Camera;
 
 /// A Lambertian material of grey albedo `a`.
@@ -139,6 +141,9 @@ fn build(pose: Pose, objects: &[(Shape, f32)]) -> TestScene {
     }
 }
 
+/// Both ways of picking lights for next-event estimation: every render test runs with each.
+const SAMPLINGS: [LightSampling; 2] = [LightSampling::All, LightSampling::One];
+
 /// Renders the scene; no sample may be dropped.
 fn render(
     scene: &TestScene,
@@ -147,6 +152,7 @@ fn render(
     sky: Vec3,
     max_depth: u32,
     spp: u32,
+    light_sampling: LightSampling,
 ) -> Film {
     let mut lights = lights.to_vec();
     lights.push(Light::sky(sky).unwrap());
@@ -156,6 +162,7 @@ fn render(
         lights: &lights,
         materials: &scene.materials,
         max_depth,
+        light_sampling,
     };
     let (film, stats) =
         render::render(&input, RenderSettings { spp, seed: 7 }, &|_, _| {}).expect("render");
@@ -259,14 +266,18 @@ fn convex_diffuse_objects_under_a_constant_sky_show_albedo_times_sky_at_one_boun
         for (name, shape) in cases {
             let name = &format!("{name}, {}", pose.name);
             let scene = build(pose, &[(shape.clone(), a)]);
-            let film = render(&scene, &camera, &[], sky, 1, 16);
             let on = pixels_on(&scene.world, &camera, &[0]);
             assert!(on.len() > 150, "{name}: {} px on the object", on.len());
-            // Sky and BSDF sampling coincide for a Lambertian surface, so the renderer's estimator
-            // has no variance here; 1e-4 covers float rounding.
-            assert_pixels(&film, &on, sky * a, 1e-4, name);
-            // The background sees the sky directly.
-            assert!((film.get(0, 0) - sky).abs().max_element() < 1e-6, "{name}");
+            for sampling in SAMPLINGS {
+                let name = &format!("{name}, {sampling:?}");
+                let film = render(&scene, &camera, &[], sky, 1, 16, sampling);
+                // Sky and BSDF sampling coincide for a Lambertian surface, and the sky is the only
+                // light to pick, so the renderer's estimator has no variance here; 1e-4 covers
+                // float rounding.
+                assert_pixels(&film, &on, sky * a, 1e-4, name);
+                // The background sees the sky directly.
+                assert!((film.get(0, 0) - sky).abs().max_element() < 1e-6, "{name}");
+            }
         }
     }
 }
@@ -280,6 +291,10 @@ fn white_furnace_shows_the_sky_everywhere() {
     // cosine-weighted hemisphere blocked, and the sphere's underside sees only floor, so a path
     // survives two bounces with probability <= 0.44: the loss is < 0.44^12 = 6e-5 of L.
     let sky = Vec3::new(0.75, 0.75, 0.75);
+    let env_radiance = Vec3::new(0.5, 0.3, 0.2);
+    let env = Light::Environment(std::sync::Arc::new(
+        render::EnvironmentMap::from_texels(16, 8, vec![env_radiance; 128], 1.0, 0.0).unwrap(),
+    ));
     let analytic = vec![
         (
             Shape::Plane(Plane {
@@ -331,9 +346,7 @@ fn white_furnace_shows_the_sky_everywhere() {
             24,
         );
         for (name, objects) in [("analytic", &analytic), ("meshes", &mesh)] {
-            let name = &format!("{name}, {}", pose.name);
             let scene = build(pose, objects);
-            let film = render(&scene, &camera, &[], sky, 24, 64);
             let all: Vec<(u32, u32)> = (0..24).flat_map(|y| (0..24).map(move |x| (x, y))).collect();
             let spheres = pixels_on(&scene.world, &camera, &[1, 2]);
             assert!(
@@ -341,20 +354,33 @@ fn white_furnace_shows_the_sky_everywhere() {
                 "{name}: {} px on the spheres",
                 spheres.len()
             );
-            assert_pixels(
-                &film,
-                &all,
-                sky,
-                1e-3,
-                &format!("furnace, {name}, all pixels"),
-            );
-            assert_pixels(
-                &film,
-                &spheres,
-                sky,
-                1e-3,
-                &format!("furnace, {name}, spheres"),
-            );
+            // The sky alone, and the sky plus a constant environment map (a second light of
+            // another radiance, sampled uniformly over the sphere and weighted by MIS with its
+            // own density): the furnace then shows their sum.
+            for (lights, total) in [(vec![], sky), (vec![env.clone()], sky + env_radiance)] {
+                for sampling in SAMPLINGS {
+                    let name = &format!(
+                        "{name}, {}, {} lights, {sampling:?}",
+                        pose.name,
+                        lights.len() + 1
+                    );
+                    let film = render(&scene, &camera, &lights, sky, 24, 64, sampling);
+                    assert_pixels(
+                        &film,
+                        &all,
+                        total,
+                        1e-3,
+                        &format!("furnace, {name}, all pixels"),
+                    );
+                    assert_pixels(
+                        &film,
+                        &spheres,
+                        total,
+                        1e-3,
+                        &format!("furnace, {name}, spheres"),
+                    );
+                }
+            }
         }
     }
 }
@@ -399,15 +425,159 @@ fn diffuse_plane_under_sky_and_sun_matches_lambert() {
                 let cos = f64::from(towards_sun.normalize().y).max(0.0);
                 let sun = pose.sun(towards_sun, e);
                 let expected = (sky + e * (cos / PI) as f32) * a;
-                let film = render(&scene, &camera, &[sun], sky, 3, 4);
-                // Zero-variance estimator on an open plane; 1e-4 covers float rounding.
-                assert_pixels(
-                    &film,
-                    &all,
-                    expected,
-                    1e-4,
-                    &format!("{name}, sun at {theta_deg}°"),
-                );
+                for sampling in SAMPLINGS {
+                    // Every light at every vertex: a zero-variance estimator on an open plane,
+                    // 1e-4 covers float rounding. One light per vertex: each sample sees the sun
+                    // or the sky, about as likely, so a sample's sun term is 0 or twice its mean;
+                    // 64 spp bring the standard error of the mean over the image to ~0.5%.
+                    let spp = if sampling == LightSampling::One {
+                        64
+                    } else {
+                        4
+                    };
+                    let film = render(
+                        &scene,
+                        &camera,
+                        std::slice::from_ref(&sun),
+                        sky,
+                        3,
+                        spp,
+                        sampling,
+                    );
+                    assert_pixels(
+                        &film,
+                        &all,
+                        expected,
+                        1e-4,
+                        &format!("{name}, sun at {theta_deg}°, {sampling:?}"),
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn one_light_per_vertex_adds_up_every_light() {
+    // A Lambertian plane (albedo a) under a sky L, a constant environment map L_env, three suns
+    // (one below the horizon) and a point light of intensity I at height h:
+    //   L_o(x) = a (L + L_env + Σ E_i max(0, cos θ_i) / π + I cos θ_p(x) / (π d(x)²)).
+    // Drawing one light per vertex, each path sees one of them divided by the probability of
+    // drawing it there (the sun below the horizon never, being unable to contribute); the
+    // relative residuals of the pixels against the closed form at their centres then average to
+    // zero within their standard error plus a floor of 2e-4 for the pixel footprint: the lamp's
+    // irradiance E ∝ h / d³ has |E''/E| <= 3/h² = 1/3 m⁻², so averaging it over a pixel of side
+    // Δ ≈ 0.06 m moves it by at most Δ²/24 · 1/3 ≈ 5e-5 per axis, 1e-4 for both. Every light at every vertex must agree, and one light
+    // per vertex must trace at most one shadow ray per path here (depth 1: camera ray, shadow ray,
+    // the escaping BSDF ray).
+    let a = 0.6f32;
+    let sky = Vec3::new(0.3, 0.4, 0.5);
+    let env_radiance = Vec3::new(0.2, 0.15, 0.1);
+    let env = Light::Environment(std::sync::Arc::new(
+        render::EnvironmentMap::from_texels(16, 8, vec![env_radiance; 128], 1.0, 0.0).unwrap(),
+    ));
+    let suns = [
+        (Vec3::new(0.3, 1.0, 0.2), Vec3::new(2.0, 1.8, 1.5)),
+        (Vec3::new(-1.0, 0.4, 0.5), Vec3::new(0.5, 1.0, 2.0)),
+        (Vec3::new(0.2, -0.3, 1.0), Vec3::new(5.0, 5.0, 5.0)),
+    ];
+    let (lamp, intensity) = (Vec3::new(0.7, 3.0, -0.4), Vec3::new(9.0, 6.0, 4.0));
+    let grounds = [
+        (
+            "analytic plane",
+            Shape::Plane(Plane {
+                point: Vec3::ZERO,
+                normal: Vec3::Y,
+            }),
+        ),
+        (
+            "quad mesh",
+            Shape::Mesh(shapes::quad(
+                Vec3::new(-100.0, 0.0, 100.0),
+                Vec3::new(200.0, 0.0, 0.0),
+                Vec3::new(0.0, 0.0, -200.0),
+            )),
+        ),
+    ];
+    let n_px = 24u32;
+    for pose in poses() {
+        let camera = pose.camera(
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::ZERO,
+            Vec3::Z,
+            40.0,
+            n_px,
+            n_px,
+        );
+        let mut lights: Vec<Light> = suns.iter().map(|&(t, e)| pose.sun(t, e)).collect();
+        lights.push(Light::point(pose.v(lamp), intensity).unwrap());
+        lights.push(env.clone());
+        lights.push(Light::sky(sky).unwrap());
+        // The closed form at a point of the plane (in the unrotated frame).
+        let closed_form = |x: Vec3| -> Vec3 {
+            let mut e_sum = Vec3::ZERO;
+            for &(t, e) in &suns {
+                e_sum += e * t.normalize().y.max(0.0);
+            }
+            let d = lamp - x;
+            e_sum += intensity * (d.y / d.length()) / d.length_squared();
+            (sky + env_radiance + e_sum / std::f32::consts::PI) * a
+        };
+        for (name, ground) in &grounds {
+            let scene = build(pose, &[(ground.clone(), a)]);
+            let centres: Vec<Vec3> = (0..n_px * n_px)
+                .map(|i| {
+                    let ray = camera.pixel_ray(i % n_px, i / n_px);
+                    let hit = scene.world.intersect(&ray, f32::INFINITY).expect("plane");
+                    pose.q.inverse() * hit.position
+                })
+                .collect();
+            for sampling in SAMPLINGS {
+                let name = &format!("{name}, {}, {sampling:?}", pose.name);
+                let input = RenderInput {
+                    world: &scene.world,
+                    camera: &camera,
+                    lights: &lights,
+                    materials: &scene.materials,
+                    max_depth: 1,
+                    light_sampling: sampling,
+                };
+                // One light per vertex has the larger variance: 128 spp put its standard error
+                // near 0.2%.
+                let spp = if sampling == LightSampling::One {
+                    128
+                } else {
+                    16
+                };
+                let (film, stats) =
+                    render::render(&input, RenderSettings { spp, seed: 5 }, &|_, _| {}).unwrap();
+                assert_eq!(stats.dropped_samples, 0);
+                let paths = u64::from(n_px * n_px * spp);
+                if sampling == LightSampling::One {
+                    assert!(stats.rays <= 3 * paths, "{name}: {} rays", stats.rays);
+                } else {
+                    // Shadow rays to two suns, the lamp and the sky (and to the map when its draw
+                    // lies above the plane), besides the camera ray and the escaping one.
+                    assert!(stats.rays > 5 * paths, "{name}: {} rays", stats.rays);
+                }
+                for c in 0..3 {
+                    let residuals: Vec<f64> = centres
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &x)| {
+                            let (px, py) = (i as u32 % n_px, i as u32 / n_px);
+                            let expected = closed_form(x)[c];
+                            f64::from((film.get(px, py)[c] - expected) / expected)
+                        })
+                        .collect();
+                    let (m, se) = mean_se(&residuals);
+                    println!("{name}, channel {c}: mean relative residual {m:.5} (se {se:.5})");
+                    assert!(
+                        m.abs() <= 4.0 * se + 2e-4,
+                        "{name}, channel {c}: mean relative residual {m:.5}, standard error \
+                         {se:.5}"
+                    );
+                }
             }
         }
     }
@@ -527,6 +697,7 @@ fn a_blocker_casts_the_shadow_area_its_projection_predicts() {
                     Vec3::ZERO,
                     1,
                     spp,
+                    LightSampling::All,
                 );
                 // Lit fraction of each pixel, and its binomial variance given that fraction.
                 let (mut lit_px, mut var) = (0.0, 0.0);

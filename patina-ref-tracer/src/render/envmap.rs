@@ -53,6 +53,8 @@ pub struct EnvironmentMap {
     marginal: Vec<f64>,
     /// Per row, cumulative cell weights (length `width + 1` each, row after row).
     conditional: Vec<f64>,
+    /// Mean luminance over the sphere (solid-angle weighted), of the interpolated texels' cells.
+    mean_luminance: f32,
     source: Option<PathBuf>,
 }
 
@@ -139,6 +141,7 @@ impl EnvironmentMap {
         let mut marginal = Vec::with_capacity(height + 1);
         let mut conditional = Vec::with_capacity(height * (width + 1));
         marginal.push(0.0);
+        let mut lum_solid_angle = 0.0f64;
         for i in 0..height {
             // Solid angle of the row per unit u: ∫ sin θ dθ over the row.
             let theta0 = std::f64::consts::PI * i as f64 / height as f64;
@@ -156,6 +159,7 @@ impl EnvironmentMap {
                     }
                 }
                 let w = peak * row_solid_angle;
+                lum_solid_angle += lum[i * width + j] * row_solid_angle;
                 weights[i * width + j] = w;
                 acc += w;
                 conditional.push(acc);
@@ -173,6 +177,9 @@ impl EnvironmentMap {
             weights,
             marginal,
             conditional,
+            // Each cell spans 2π / width in φ; the sphere is 4π.
+            mean_luminance: (lum_solid_angle * (2.0 * std::f64::consts::PI / width as f64)
+                / (4.0 * std::f64::consts::PI)) as f32,
             source: None,
         })
     }
@@ -299,6 +306,14 @@ impl EnvironmentMap {
         row(i0) * (1.0 - fy) + row(i1) * fy
     }
 
+    /// The mean luminance (Rec. 709 weights) over the sphere, each texel weighted by the solid
+    /// angle of its cell: the radiance a constant sky of the same power would have.
+    #[inline]
+    #[must_use]
+    pub fn mean_luminance(&self) -> f32 {
+        self.mean_luminance
+    }
+
     /// The total sampling weight (zero for a black map, which is never sampled).
     fn total(&self) -> f64 {
         self.marginal[self.height]
@@ -370,6 +385,21 @@ mod tests {
         let mut t = vec![Vec3::ZERO; width * height];
         t[at.1 * width + at.0] = value;
         t
+    }
+
+    #[test]
+    fn mean_luminance_weights_texels_by_solid_angle() {
+        // A constant map: its luminance. Only the top row lit (a cap of polar angle π/h):
+        // lum * (1 - cos(π/h)) * 2π / 4π.
+        let c = Vec3::new(0.5, 1.0, 2.0);
+        let lum = 0.2126 * 0.5 + 0.7152 + 0.0722 * 2.0;
+        let flat = EnvironmentMap::from_texels(8, 4, vec![c; 32], 1.0, 0.0).unwrap();
+        assert!((flat.mean_luminance() - lum).abs() < 1e-5 * lum);
+        let mut texels = vec![Vec3::ZERO; 32];
+        texels[..8].fill(c);
+        let cap = EnvironmentMap::from_texels(8, 4, texels, 1.0, 0.0).unwrap();
+        let expected = lum * (1.0 - (core::f32::consts::PI / 4.0).cos()) * 0.5;
+        assert!((cap.mean_luminance() - expected).abs() < 1e-5 * expected);
     }
 
     #[test]

@@ -16,6 +16,12 @@
 //! lie on the wrong side of the *geometric* surface are refused, so light does not leak through
 //! meshes whose shading normals disagree with their faces.
 //!
+//! That is [`LightSampling::All`]. With [`LightSampling::One`] steps 1-3 become one: a single
+//! light is drawn per vertex (with probability proportional to the irradiance it would deliver
+//! unshadowed there) and estimated as above, divided by its probability; the MIS weights of
+//! steps 2-4 then use the sky's and maps' densities times their selection probabilities, so the
+//! estimate stays unbiased with one shadow ray per vertex instead of one per light.
+//!
 //! `max_depth` counts scattering events: depth 1 is direct lighting only.
 //!
 //! Each next-event estimate traces its shadow ray before it evaluates the BSDF: a blocked sample
@@ -30,7 +36,7 @@ use crate::geometry::{Hit, Ray};
 use crate::rng::SampleRng;
 use crate::sampling::{cosine_hemisphere, orthonormal_basis};
 
-use super::light::{EnvironmentMap, Light};
+use super::light::{EnvironmentMap, Light, LightSample, LightSampling};
 use super::RenderInput;
 
 /// An orthonormal shading frame with `n` as its z axis.
@@ -83,25 +89,97 @@ fn sky_pdf(n: Vec3, w: Vec3) -> f32 {
     n.dot(w).max(0.0) * core::f32::consts::FRAC_1_PI
 }
 
-/// The constant radiance of all sky and ambient lights together.
+/// Selection weight of a light delivering `c` (its luminance, Rec. 709 weights), kept positive
+/// for any light that is not black so that such a light can always be drawn.
 #[inline]
-fn constant_sky(lights: &[Light]) -> Vec3 {
-    lights.iter().map(Light::constant_radiance).sum()
+fn selection_weight(c: Vec3) -> f32 {
+    if c.max_element() > 0.0 {
+        (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z).max(f32::MIN_POSITIVE)
+    } else {
+        0.0
+    }
 }
 
-/// The environment maps among `lights`.
-#[inline]
-fn environments(lights: &[Light]) -> impl Iterator<Item = &EnvironmentMap> {
-    lights.iter().filter_map(|l| match l {
-        Light::Environment(map) => Some(&**map),
-        _ => None,
-    })
+/// The lights of a render as the integrator uses them, sorted once per render: the delta lights,
+/// the constant sky (all sky and ambient lights summed) and the environment maps, with the
+/// vertex-independent selection weights of [`LightSampling::One`].
+#[derive(Clone, Debug)]
+pub struct LightSet<'a> {
+    delta: Vec<&'a Light>,
+    sky: Vec3,
+    environments: Vec<&'a EnvironmentMap>,
+    sampling: LightSampling,
+    /// `One`: π times the sky's luminance (its unshadowed irradiance on any surface).
+    sky_weight: f32,
+    /// `One`: π times each map's mean luminance.
+    environment_weights: Vec<f32>,
+    /// `sky_weight` plus all `environment_weights`.
+    constant_weight: f32,
+}
+
+impl<'a> LightSet<'a> {
+    /// `lights` sorted for the integrator, sampled the `sampling` way.
+    #[must_use]
+    pub fn new(lights: &'a [Light], sampling: LightSampling) -> Self {
+        let delta: Vec<&Light> = lights
+            .iter()
+            .filter(|l| matches!(l, Light::Point { .. } | Light::Directional { .. }))
+            .collect();
+        // Summed in light order from zero, as every escaping ray used to sum them.
+        let sky: Vec3 = lights.iter().map(Light::constant_radiance).sum();
+        let environments: Vec<&EnvironmentMap> = lights
+            .iter()
+            .filter_map(|l| match l {
+                Light::Environment(map) => Some(&**map),
+                _ => None,
+            })
+            .collect();
+        let sky_weight = core::f32::consts::PI * selection_weight(sky);
+        let environment_weights: Vec<f32> = environments
+            .iter()
+            .map(|e| {
+                if e.mean_luminance() > 0.0 {
+                    (core::f32::consts::PI * e.mean_luminance()).max(f32::MIN_POSITIVE)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let constant_weight = sky_weight + environment_weights.iter().sum::<f32>();
+        LightSet {
+            delta,
+            sky,
+            environments,
+            sampling,
+            sky_weight,
+            environment_weights,
+            constant_weight,
+        }
+    }
+
+    /// How the lights are sampled.
+    #[must_use]
+    pub fn sampling(&self) -> LightSampling {
+        self.sampling
+    }
+
+    /// The probability with which next-event estimation at a vertex whose selection weights sum
+    /// to `total` draws a light of vertex-independent weight `weight`: 1 when every light is
+    /// sampled, 0 when nothing could be drawn there.
+    #[inline]
+    fn select(&self, weight: f32, total: f32) -> f32 {
+        match self.sampling {
+            LightSampling::All => 1.0,
+            LightSampling::One if total > 0.0 => weight / total,
+            LightSampling::One => 0.0,
+        }
+    }
 }
 
 /// Radiance along one camera ray, and the number of rays traced for it.
 ///
-/// Builds the [`SurfaceMaterial::uniform_bsdf`]s for this one ray; [`super::render`] builds them
-/// once and calls [`radiance_with`].
+/// Builds the [`SurfaceMaterial::uniform_bsdf`]s and the [`LightSet`] for this one ray;
+/// [`super::render`] builds them once and calls [`radiance_with`].
 ///
 /// [`SurfaceMaterial::uniform_bsdf`]: super::SurfaceMaterial::uniform_bsdf
 pub fn radiance(input: &RenderInput<'_>, camera_ray: Ray, rng: &mut SampleRng) -> (Vec3, u64) {
@@ -110,15 +188,19 @@ pub fn radiance(input: &RenderInput<'_>, camera_ray: Ray, rng: &mut SampleRng) -
         .iter()
         .map(super::SurfaceMaterial::uniform_bsdf)
         .collect();
-    radiance_with(input, &uniform, camera_ray, rng)
+    let lights = LightSet::new(input.lights, input.light_sampling);
+    radiance_with(input, &uniform, &lights, camera_ray, rng)
 }
 
 /// [`radiance`] with each material's BSDF given where it is the same at every hit (`uniform[i]`
 /// for material `i`, from [`super::SurfaceMaterial::uniform_bsdf`]; `None` or missing: built
-/// per hit). Skipping the per-hit build for plain materials changes nothing in the result.
+/// per hit) and the lights prepared (`lights`, from `input.lights`; its sampling is used, not
+/// `input.light_sampling`). Skipping the per-hit build for plain materials changes nothing in
+/// the result.
 pub fn radiance_with(
     input: &RenderInput<'_>,
     uniform: &[Option<LayeredBsdf<'_, Vec3>>],
+    lights: &LightSet<'_>,
     camera_ray: Ray,
     rng: &mut SampleRng,
 ) -> (Vec3, u64) {
@@ -126,10 +208,10 @@ pub fn radiance_with(
     let mut beta = Vec3::ONE;
     let mut ray = camera_ray;
     let mut rays = 0u64;
-    // The previous vertex's shading normal and BSDF density, for the MIS weight of escaped rays;
-    // `None` for the camera ray, which sees the sky directly.
-    let mut previous: Option<(Vec3, f32)> = None;
-    let sky = constant_sky(input.lights);
+    // The previous vertex's shading normal, BSDF density and total light-selection weight, for
+    // the MIS weight of escaped rays; `None` for the camera ray, which sees the sky directly.
+    let mut previous: Option<(Vec3, f32, f32)> = None;
+    let sky = lights.sky;
 
     for depth in 0..=input.max_depth {
         rays += 1;
@@ -145,12 +227,18 @@ pub fn radiance_with(
         };
         let Some(hit) = hit else {
             let d = ray.direction;
-            let w = previous.map_or(1.0, |(n, pdf)| power_heuristic(pdf, sky_pdf(n, d)));
+            let w = previous.map_or(1.0, |(n, pdf, total)| {
+                power_heuristic(pdf, lights.select(lights.sky_weight, total) * sky_pdf(n, d))
+            });
             l += beta * sky * w;
-            for env in environments(input.lights) {
-                let w = previous.map_or(1.0, |(n, pdf)| {
+            for (env, &weight) in lights.environments.iter().zip(&lights.environment_weights) {
+                let w = previous.map_or(1.0, |(n, pdf, total)| {
                     // Next-event estimation draws only directions above the shading surface.
-                    let light_pdf = if n.dot(d) > 0.0 { env.pdf(d) } else { 0.0 };
+                    let light_pdf = if n.dot(d) > 0.0 {
+                        env.pdf(d) * lights.select(weight, total)
+                    } else {
+                        0.0
+                    };
                     power_heuristic(pdf, light_pdf)
                 });
                 l += beta * env.eval(d) * w;
@@ -169,15 +257,39 @@ pub fn radiance_with(
                 &per_hit
             }
         };
+        let vertex = Vertex {
+            hit: &hit,
+            ng,
+            frame: &frame,
+            wo,
+            bsdf,
+        };
 
-        l += beta * direct_delta_lights(input, &hit, ng, &frame, wo, bsdf, &mut rays);
-        if sky.max_element() > 0.0 {
-            l += beta * direct_sky(input, sky, &hit, ng, &frame, wo, bsdf, rng, &mut rays);
-        }
-        for env in environments(input.lights) {
-            let u = rng.next_2d();
-            l += beta * direct_environment(input, env, u, &hit, ng, &frame, wo, bsdf, &mut rays);
-        }
+        let total = match lights.sampling {
+            LightSampling::All => {
+                let mut delta = Vec3::ZERO;
+                for light in &lights.delta {
+                    delta += direct_delta_light(input, light, &vertex, 1.0, &mut rays);
+                }
+                l += beta * delta;
+                if sky.max_element() > 0.0 {
+                    let u = rng.next_2d();
+                    l += beta * direct_sky(input, sky, u, &vertex, 1.0, &mut rays);
+                }
+                for env in &lights.environments {
+                    let u = rng.next_2d();
+                    l += beta * direct_environment(input, env, u, &vertex, 1.0, &mut rays);
+                }
+                0.0
+            }
+            LightSampling::One => {
+                let u_light = rng.next_f32();
+                let u = rng.next_2d();
+                let (c, total) = direct_one_light(input, lights, u_light, u, &vertex, &mut rays);
+                l += beta * c;
+                total
+            }
+        };
 
         let u_lobe = rng.next_f32();
         let u = Vec2::from(rng.next_2d());
@@ -192,117 +304,234 @@ pub fn radiance_with(
         if beta.max_element() <= 0.0 {
             break;
         }
-        previous = Some((n, s.pdf));
+        previous = Some((n, s.pdf, total));
         ray = hit.spawn_ray(dir);
     }
     (l, rays)
 }
 
-/// Next-event estimation of the point and directional lights at `hit`.
-fn direct_delta_lights(
-    input: &RenderInput<'_>,
-    hit: &Hit,
+/// A surface vertex as next-event estimation sees it.
+struct Vertex<'h, 'b> {
+    hit: &'h Hit,
+    /// Geometric normal facing the incoming ray.
     ng: Vec3,
-    frame: &Frame,
+    /// Shading frame (z = the facing shading normal).
+    frame: &'h Frame,
+    /// Outgoing direction, local.
     wo: Vec3,
-    bsdf: &LayeredBsdf<'_, Vec3>,
-    rays: &mut u64,
-) -> Vec3 {
-    let mut l = Vec3::ZERO;
-    for light in input.lights {
-        let Some(ls) = light.sample(hit.position) else {
-            continue;
-        };
-        if ng.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0 {
-            continue;
-        }
-        let wi = frame.to_local(ls.wi);
-        if wi.z <= 0.0 {
-            continue;
-        }
-        *rays += 1;
-        let shadow = hit.spawn_ray(ls.wi);
-        let t_max = if ls.distance.is_finite() {
-            ls.distance * (1.0 - 1e-4)
-        } else {
-            f32::INFINITY
-        };
-        if input.world.is_occluded(&shadow, t_max) {
-            continue;
-        }
-        let f = bsdf.eval(wo, wi);
-        if f.max_element() > 0.0 {
-            l += f * wi.z * ls.irradiance;
-        }
-    }
-    l
+    bsdf: &'h LayeredBsdf<'b, Vec3>,
 }
 
-/// Next-event estimation of the constant sky at `hit`, MIS-weighted against BSDF sampling.
-#[allow(clippy::too_many_arguments)]
-fn direct_sky(
+/// Selection weight at `v` of the delta light seen as `ls` (0 where it cannot contribute), and
+/// the light's direction in `v`'s local frame.
+#[inline]
+fn delta_weight(ls: &LightSample, v: &Vertex<'_, '_>) -> (f32, Vec3) {
+    let wi = v.frame.to_local(ls.wi);
+    if v.ng.dot(ls.wi) <= 0.0 || wi.z <= 0.0 {
+        return (0.0, wi);
+    }
+    let w = selection_weight(ls.irradiance);
+    (
+        if w > 0.0 {
+            (w * wi.z).max(f32::MIN_POSITIVE)
+        } else {
+            0.0
+        },
+        wi,
+    )
+}
+
+/// Next-event estimation of one light drawn at vertex `v` ([`LightSampling::One`]) with the
+/// draws `u_light` (which light) and `u` (the direction, for the sky and maps); also returns the
+/// vertex's total selection weight (0: no light can contribute, none drawn).
+fn direct_one_light(
     input: &RenderInput<'_>,
-    sky: Vec3,
-    hit: &Hit,
-    ng: Vec3,
-    frame: &Frame,
-    wo: Vec3,
-    bsdf: &LayeredBsdf<'_, Vec3>,
-    rng: &mut SampleRng,
+    lights: &LightSet<'_>,
+    u_light: f32,
+    u: [f32; 2],
+    v: &Vertex<'_, '_>,
+    rays: &mut u64,
+) -> (Vec3, f32) {
+    let p = v.hit.position;
+    let mut total = lights.constant_weight;
+    for light in &lights.delta {
+        if let Some(ls) = light.sample(p) {
+            total += delta_weight(&ls, v).0;
+        }
+    }
+    if total <= 0.0 {
+        return (Vec3::ZERO, 0.0);
+    }
+    // Walk the candidates (delta lights, sky, maps) to the one whose bin holds the target; past
+    // the end by rounding, the last candidate that can be drawn.
+    let target = u_light * total;
+    let mut acc = 0.0f32;
+    let mut last = None;
+    for light in &lights.delta {
+        let Some(ls) = light.sample(p) else {
+            continue;
+        };
+        let w = delta_weight(&ls, v).0;
+        if w > 0.0 {
+            acc += w;
+            last = Some(Candidate::Delta(light));
+            if target < acc {
+                return (direct_delta_light(input, light, v, w / total, rays), total);
+            }
+        }
+    }
+    if lights.sky_weight > 0.0 {
+        acc += lights.sky_weight;
+        last = Some(Candidate::Sky);
+        if target < acc {
+            let select = lights.sky_weight / total;
+            return (direct_sky(input, lights.sky, u, v, select, rays), total);
+        }
+    }
+    for (env, &w) in lights.environments.iter().zip(&lights.environment_weights) {
+        if w > 0.0 {
+            acc += w;
+            last = Some(Candidate::Environment(env, w));
+            if target < acc {
+                return (direct_environment(input, env, u, v, w / total, rays), total);
+            }
+        }
+    }
+    let c = match last {
+        Some(Candidate::Delta(light)) => {
+            let w = light.sample(p).map_or(0.0, |ls| delta_weight(&ls, v).0);
+            direct_delta_light(input, light, v, w / total, rays)
+        }
+        Some(Candidate::Sky) => {
+            direct_sky(input, lights.sky, u, v, lights.sky_weight / total, rays)
+        }
+        Some(Candidate::Environment(env, w)) => {
+            direct_environment(input, env, u, v, w / total, rays)
+        }
+        None => Vec3::ZERO,
+    };
+    (c, total)
+}
+
+/// A light [`direct_one_light`] can draw.
+#[derive(Clone, Copy)]
+enum Candidate<'a> {
+    Delta(&'a Light),
+    Sky,
+    Environment(&'a EnvironmentMap, f32),
+}
+
+/// Next-event estimation of the point or directional `light` at `v`, drawn with probability
+/// `select` (1 when every light is sampled).
+#[inline]
+fn direct_delta_light(
+    input: &RenderInput<'_>,
+    light: &Light,
+    v: &Vertex<'_, '_>,
+    select: f32,
     rays: &mut u64,
 ) -> Vec3 {
-    let wi = cosine_hemisphere(rng.next_2d());
-    let light_pdf = wi.z * core::f32::consts::FRAC_1_PI;
-    let dir = frame.to_world(wi);
-    if light_pdf <= 0.0 || ng.dot(dir) <= 0.0 {
+    let Some(ls) = light.sample(v.hit.position) else {
+        return Vec3::ZERO;
+    };
+    if v.ng.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let wi = v.frame.to_local(ls.wi);
+    if wi.z <= 0.0 || select <= 0.0 {
         return Vec3::ZERO;
     }
     *rays += 1;
-    if input.world.is_occluded(&hit.spawn_ray(dir), f32::INFINITY) {
+    let shadow = v.hit.spawn_ray(ls.wi);
+    let t_max = if ls.distance.is_finite() {
+        ls.distance * (1.0 - 1e-4)
+    } else {
+        f32::INFINITY
+    };
+    if input.world.is_occluded(&shadow, t_max) {
         return Vec3::ZERO;
     }
-    let f = bsdf.eval(wo, wi);
-    if f.max_element() <= 0.0 {
-        return Vec3::ZERO;
+    let f = v.bsdf.eval(v.wo, wi);
+    if f.max_element() > 0.0 {
+        if select == 1.0 {
+            f * wi.z * ls.irradiance
+        } else {
+            f * wi.z * (ls.irradiance / select)
+        }
+    } else {
+        Vec3::ZERO
     }
-    let w = power_heuristic(light_pdf, bsdf.pdf(wo, wi));
-    f * sky * (wi.z * w / light_pdf)
 }
 
-/// Next-event estimation of environment map `env` at `hit` with the draw `u`, MIS-weighted
-/// against BSDF sampling.
-#[allow(clippy::too_many_arguments)]
-fn direct_environment(
+/// Next-event estimation of the constant sky at `v` with the draw `u`, MIS-weighted against
+/// BSDF sampling; the sky is drawn with probability `select` (1 when every light is sampled).
+#[inline]
+fn direct_sky(
     input: &RenderInput<'_>,
-    env: &EnvironmentMap,
+    sky: Vec3,
     u: [f32; 2],
-    hit: &Hit,
-    ng: Vec3,
-    frame: &Frame,
-    wo: Vec3,
-    bsdf: &LayeredBsdf<'_, Vec3>,
+    v: &Vertex<'_, '_>,
+    select: f32,
     rays: &mut u64,
 ) -> Vec3 {
-    let Some(s) = env.sample(u) else {
-        return Vec3::ZERO;
-    };
-    let wi = frame.to_local(s.direction);
-    if wi.z <= 0.0 || ng.dot(s.direction) <= 0.0 || s.radiance.max_element() <= 0.0 {
+    let wi = cosine_hemisphere(u);
+    let light_pdf = wi.z * core::f32::consts::FRAC_1_PI * select;
+    let dir = v.frame.to_world(wi);
+    if light_pdf <= 0.0 || v.ng.dot(dir) <= 0.0 {
         return Vec3::ZERO;
     }
     *rays += 1;
     if input
         .world
-        .is_occluded(&hit.spawn_ray(s.direction), f32::INFINITY)
+        .is_occluded(&v.hit.spawn_ray(dir), f32::INFINITY)
     {
         return Vec3::ZERO;
     }
-    let f = bsdf.eval(wo, wi);
+    let f = v.bsdf.eval(v.wo, wi);
     if f.max_element() <= 0.0 {
         return Vec3::ZERO;
     }
-    let w = power_heuristic(s.pdf, bsdf.pdf(wo, wi));
-    f * s.radiance * (wi.z * w / s.pdf)
+    let w = power_heuristic(light_pdf, v.bsdf.pdf(v.wo, wi));
+    f * sky * (wi.z * w / light_pdf)
+}
+
+/// Next-event estimation of environment map `env` at `v` with the draw `u`, MIS-weighted
+/// against BSDF sampling; the map is drawn with probability `select` (1 when every light is
+/// sampled).
+#[inline]
+fn direct_environment(
+    input: &RenderInput<'_>,
+    env: &EnvironmentMap,
+    u: [f32; 2],
+    v: &Vertex<'_, '_>,
+    select: f32,
+    rays: &mut u64,
+) -> Vec3 {
+    let Some(s) = env.sample(u) else {
+        return Vec3::ZERO;
+    };
+    let wi = v.frame.to_local(s.direction);
+    let light_pdf = s.pdf * select;
+    if wi.z <= 0.0
+        || v.ng.dot(s.direction) <= 0.0
+        || s.radiance.max_element() <= 0.0
+        || light_pdf <= 0.0
+    {
+        return Vec3::ZERO;
+    }
+    *rays += 1;
+    if input
+        .world
+        .is_occluded(&v.hit.spawn_ray(s.direction), f32::INFINITY)
+    {
+        return Vec3::ZERO;
+    }
+    let f = v.bsdf.eval(v.wo, wi);
+    if f.max_element() <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let w = power_heuristic(light_pdf, v.bsdf.pdf(v.wo, wi));
+    f * s.radiance * (wi.z * w / light_pdf)
 }
 
 #[cfg(test)]

@@ -52,6 +52,22 @@ pub enum Light {
     Environment(Arc<EnvironmentMap>),
 }
 
+/// How next-event estimation picks the lights it samples at each path vertex.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum LightSampling {
+    /// Every light at every vertex: one shadow ray per light (the default).
+    #[default]
+    All,
+    /// One light per vertex, as Mitsuba 3's `path` integrator does: one shadow ray, the light
+    /// drawn with probability proportional to the irradiance it would deliver unshadowed (the
+    /// luminance of a delta light's irradiance times the cosine at the shading normal; π times
+    /// the luminance of the sky or of an environment map's mean) and its estimate divided by
+    /// that probability. Unbiased like [`LightSampling::All`]: a light that is never drawn at a
+    /// vertex contributes nothing there, and the MIS weights of escaped BSDF rays use the
+    /// same selection probabilities. Noisier per path, cheaper per path with several lights.
+    One,
+}
+
 /// What a delta light delivers to a shading point: the unit direction towards it, the distance
 /// to it (infinite for directional lights) and the irradiance it delivers on a surface
 /// perpendicular to that direction.

@@ -28,7 +28,7 @@ use crate::rng::SampleRng;
 
 pub use envmap::EnvironmentMap;
 pub use film::Film;
-pub use light::Light;
+pub use light::{Light, LightSampling};
 pub use material::{LayerThickness, MapSpace, SurfaceMaterial};
 
 /// Side of the square tiles the image is split into.
@@ -47,6 +47,8 @@ pub struct RenderInput<'a> {
     pub materials: &'a [SurfaceMaterial],
     /// Maximum number of scattering events per path (1 = direct light only).
     pub max_depth: u32,
+    /// How next-event estimation picks the lights it samples at each vertex.
+    pub light_sampling: LightSampling,
 }
 
 /// How many samples, and the seed they are keyed by.
@@ -113,6 +115,7 @@ pub fn render(
         .iter()
         .map(SurfaceMaterial::uniform_bsdf)
         .collect();
+    let lights = integrator::LightSet::new(input.lights, input.light_sampling);
     let done = AtomicUsize::new(0);
     let rays = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
@@ -123,7 +126,7 @@ pub fn render(
             let (mut tile_rays, mut tile_dropped) = (0u64, 0u64);
             for y in ty * TILE..((ty + 1) * TILE).min(h) {
                 for x in tx * TILE..((tx + 1) * TILE).min(w) {
-                    let (c, r, d) = render_pixel(input, &uniform, settings, x, y);
+                    let (c, r, d) = render_pixel(input, &uniform, &lights, settings, x, y);
                     tile_rays += r;
                     tile_dropped += d;
                     out.push((x, y, c));
@@ -154,6 +157,7 @@ pub fn render(
 fn render_pixel(
     input: &RenderInput<'_>,
     uniform: &[Option<LayeredBsdf<'_, Vec3>>],
+    lights: &integrator::LightSet<'_>,
     settings: RenderSettings,
     x: u32,
     y: u32,
@@ -165,7 +169,7 @@ fn render_pixel(
         let mut rng = SampleRng::new(settings.seed, pixel, u64::from(s));
         let [jx, jy] = rng.next_2d();
         let ray = input.camera.ray(x as f32 + jx, y as f32 + jy);
-        let (l, r) = integrator::radiance_with(input, uniform, ray, &mut rng);
+        let (l, r) = integrator::radiance_with(input, uniform, lights, ray, &mut rng);
         rays += r;
         if l.is_finite() && l.min_element() >= 0.0 {
             sum += l;
@@ -223,6 +227,7 @@ mod tests {
                     lights: &lights,
                     materials: &materials,
                     max_depth: 3,
+                    light_sampling: LightSampling::All,
                 };
                 let (film, stats) =
                     render(&input, RenderSettings { spp: 64, seed: 3 }, &|_, _| {}).unwrap();
@@ -293,6 +298,7 @@ mod tests {
                 lights,
                 materials: &materials,
                 max_depth: 1,
+                light_sampling: LightSampling::All,
             };
             render(&input, RenderSettings { spp, seed: 4 }, &|_, _| {})
                 .unwrap()
@@ -326,14 +332,6 @@ mod tests {
             Light::directional(Vec3::new(-1.0, -1.0, -1.0), Vec3::ONE).unwrap(),
             Light::sky(Vec3::splat(0.3)).unwrap(),
         ];
-        let input = RenderInput {
-            world: &world,
-            camera: &camera,
-            lights: &lights,
-            materials: &materials,
-            max_depth: 3,
-        };
-        let settings = RenderSettings { spp: 4, seed: 9 };
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
@@ -342,9 +340,24 @@ mod tests {
             .num_threads(3)
             .build()
             .unwrap();
-        let a = one.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
-        let b = three.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
-        assert_eq!(a, b);
+        let mut films = Vec::new();
+        for light_sampling in [LightSampling::All, LightSampling::One] {
+            let input = RenderInput {
+                world: &world,
+                camera: &camera,
+                lights: &lights,
+                materials: &materials,
+                max_depth: 3,
+                light_sampling,
+            };
+            let settings = RenderSettings { spp: 4, seed: 9 };
+            let a = one.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
+            let b = three.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
+            assert_eq!(a, b, "{light_sampling:?}");
+            films.push(a);
+        }
+        // The two estimators draw different samples.
+        assert_ne!(films[0], films[1]);
     }
 
     #[test]
@@ -374,6 +387,7 @@ mod tests {
             lights: &lights,
             materials: &materials,
             max_depth: 1,
+            light_sampling: LightSampling::All,
         };
         let (film, _) = render(&input, RenderSettings { spp: 1, seed: 0 }, &|_, _| {}).unwrap();
         let expected = 0.6 / core::f32::consts::PI * 2.0;

@@ -330,15 +330,18 @@ pub struct RenderSettings {
     pub max_depth: u32,
     /// Seed of the renderer's random numbers.
     pub seed: u64,
+    /// How next-event estimation picks its lights (`light_sampling = "all" | "one"`).
+    pub light_sampling: crate::render::LightSampling,
 }
 
 impl Default for RenderSettings {
-    /// 16 spp, depth 8, seed 0.
+    /// 16 spp, depth 8, seed 0, every light at every vertex.
     fn default() -> Self {
         RenderSettings {
             spp: 16,
             max_depth: 8,
             seed: 0,
+            light_sampling: crate::render::LightSampling::All,
         }
     }
 }

@@ -28,8 +28,8 @@
 //! program = [{ op = "polish", level = 10 }]  # growth steps after the preset (or instead of
 //!                                            # it, then without `years`); see [`super::program`]
 //!
-//! [render]                    # spp, max_depth, seed (all optional)
-//! spp = 64
+//! [render]                    # spp, max_depth, seed, light_sampling = "all" | "one"
+//! spp = 64                    # (all optional)
 //! ```
 //!
 //! Every table rejects unknown keys. Values are checked while parsing (finite numbers,
@@ -468,6 +468,14 @@ struct RenderFile {
     spp: Option<PositiveU32>,
     max_depth: Option<u32>,
     seed: Option<u64>,
+    light_sampling: Option<LightSamplingFile>,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum LightSamplingFile {
+    All,
+    One,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -984,6 +992,11 @@ pub fn parse(source: &str, path: &Path) -> Result<Scene> {
             spp: r.spp.map_or(d.spp, |s| s.0),
             max_depth: r.max_depth.unwrap_or(d.max_depth),
             seed: r.seed.unwrap_or(d.seed),
+            light_sampling: match r.light_sampling {
+                None => d.light_sampling,
+                Some(LightSamplingFile::All) => crate::render::LightSampling::All,
+                Some(LightSamplingFile::One) => crate::render::LightSampling::One,
+            },
         }
     });
 
@@ -1135,6 +1148,12 @@ spp = 4
         assert_eq!(aging.exposure_rays, 64);
         assert_eq!(s.render.spp, 4);
         assert_eq!(s.render.max_depth, 8);
+        assert_eq!(s.render.light_sampling, crate::render::LightSampling::All);
+        let one = MINIMAL.replace("spp = 4", "spp = 4\nlight_sampling = \"one\"");
+        let one = parse(&one, Path::new("one.toml")).unwrap();
+        assert_eq!(one.render.light_sampling, crate::render::LightSampling::One);
+        let bad = MINIMAL.replace("spp = 4", "spp = 4\nlight_sampling = \"some\"");
+        assert!(parse(&bad, Path::new("bad.toml")).is_err());
     }
 
     fn err(text: &str) -> Error {
