@@ -640,30 +640,8 @@ pub fn bake_timed(
     progress: Progress<'_>,
 ) -> Result<(BakedGeometry, StageTiming)> {
     let start = Instant::now();
-    let baked = scene.bake_geometry(world, progress)?;
+    let (baked, points) = scene.bake_geometry_counted(world, progress)?;
     let rays_per_point = u64::from(scene.aging.as_ref().map_or(0, |a| a.exposure_rays));
-    let covered = |g: &GeomMaps| g.coverage.as_slice().iter().filter(|&&c| c).count() as u64;
-    let chart_texels = |object: usize, g: &GeomMaps| {
-        let counts = scene
-            .aging
-            .as_ref()
-            .zip(world.mesh(object as u32))
-            .and_then(|(a, m)| {
-                crate::bake::texel_counts(
-                    m,
-                    crate::bake::TextureLayout {
-                        width: a.map_size.0,
-                        height: a.map_size.1,
-                        gutter: a.gutter,
-                    },
-                )
-            });
-        counts.map_or_else(|| covered(g), |c| c.chart as u64)
-    };
-    let points: u64 = match &baked {
-        BakedGeometry::Screen(g) => covered(g),
-        BakedGeometry::Texture(v) => v.iter().map(|(o, g)| chart_texels(*o, g)).sum(),
-    };
     Ok((
         baked,
         StageTiming {

@@ -27,8 +27,8 @@ pub use exposure::{exposure_at, for_each_exposure_ray, ExposureSample};
 pub use incline::incline;
 pub use screen::{bake_screen, bake_screen_objects};
 pub use texture::{
-    bake_texture, texel_counts, texel_positions, texture_bake_rays, TexelCounts, TextureBakeRays,
-    TextureLayout,
+    bake_texture, bake_texture_counted, texel_counts, texel_positions, texture_bake_rays,
+    TexelCounts, TextureBakeRays, TextureLayout,
 };
 
 /// Baked rows (row-major, `w * h` each) as validated [`GeomMaps`].

@@ -82,7 +82,25 @@ pub fn bake_texture(
     options: &BakeOptions,
     progress: Progress<'_>,
 ) -> Result<GeomMaps> {
+    bake_texture_counted(world, object, layout, options, progress).map(|(maps, _)| maps)
+}
+
+/// [`bake_texture`], also returning how many texels it baked and dilated (the bake traced
+/// `chart * exposure_rays` rays), without rasterising the layout a second time as
+/// [`texel_counts`] would.
+pub fn bake_texture_counted(
+    world: &World,
+    object: u32,
+    layout: TextureLayout,
+    options: &BakeOptions,
+    progress: Progress<'_>,
+) -> Result<(GeomMaps, TexelCounts)> {
     let (mesh, texels) = prepare(world, object, layout, options)?;
+    let counts = TexelCounts {
+        chart: texels.chart_texels(),
+        gutter: texels.gutter_texels(),
+        total: layout.width * layout.height,
+    };
     let (w, h) = (layout.width, layout.height);
     // Map sizes come from the user: running out of memory is an error, not an abort.
     let mut incl = try_filled_vec(w * h, 0.0f32, "texture bake: inclination map")?;
@@ -117,14 +135,15 @@ pub fn bake_texture(
         channels.push(&mut access);
     }
     dilate(&mut channels, &mut cover, &texels.rings, w, h);
-    assemble(
+    let maps = assemble(
         w,
         h,
         incl,
         expo,
         cover,
         options.accessibility.then_some(access),
-    )
+    )?;
+    Ok((maps, counts))
 }
 
 /// One row of texels to bake.

@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use patina_maps::GeomMaps;
 
-use crate::bake::{bake_screen_objects, bake_texture, BakeOptions, Progress, TextureLayout};
+use crate::bake::{
+    bake_screen_objects, bake_texture_counted, BakeOptions, Progress, TextureLayout,
+};
 use crate::camera::Camera;
 use crate::error::{Error, Location, Result};
 use crate::geometry::{Mesh, Plane, Sphere, World, WorldBuilder};
@@ -519,6 +521,17 @@ impl Scene {
     /// (covering the pixels that see an aged mesh object), or texture space for every aged mesh
     /// object. Without aged objects, screen space covers everything the camera sees.
     pub fn bake_geometry(&self, world: &World, progress: Progress<'_>) -> Result<BakedGeometry> {
+        self.bake_geometry_counted(world, progress).map(|(g, _)| g)
+    }
+
+    /// [`Self::bake_geometry`], also returning the number of points it traced exposure rays
+    /// from: the covered pixels in screen space, the chart texels in texture space (gutter
+    /// texels are dilated and cost no rays).
+    pub fn bake_geometry_counted(
+        &self,
+        world: &World,
+        progress: Progress<'_>,
+    ) -> Result<(BakedGeometry, u64)> {
         let aging = self
             .aging
             .as_ref()
@@ -528,13 +541,10 @@ impl Scene {
             BakeSpace::Screen => {
                 let aged: Vec<u32> = self.aged_mesh_objects().iter().map(|&i| i as u32).collect();
                 let only = (!aged.is_empty()).then_some(aged.as_slice());
-                Ok(BakedGeometry::Screen(bake_screen_objects(
-                    world,
-                    &self.camera.camera()?,
-                    only,
-                    &options,
-                    progress,
-                )?))
+                let maps =
+                    bake_screen_objects(world, &self.camera.camera()?, only, &options, progress)?;
+                let covered = maps.coverage.as_slice().iter().filter(|&&c| c).count();
+                Ok((BakedGeometry::Screen(maps), covered as u64))
             }
             BakeSpace::Texture => {
                 let layout = TextureLayout {
@@ -542,14 +552,14 @@ impl Scene {
                     height: aging.map_size.1,
                     gutter: aging.gutter,
                 };
-                let mut maps = Vec::new();
+                let (mut maps, mut chart) = (Vec::new(), 0u64);
                 for i in self.aged_mesh_objects() {
-                    maps.push((
-                        i,
-                        bake_texture(world, i as u32, layout, &options, progress)?,
-                    ));
+                    let (m, counts) =
+                        bake_texture_counted(world, i as u32, layout, &options, progress)?;
+                    maps.push((i, m));
+                    chart += counts.chart as u64;
                 }
-                Ok(BakedGeometry::Texture(maps))
+                Ok((BakedGeometry::Texture(maps), chart))
             }
         }
     }
