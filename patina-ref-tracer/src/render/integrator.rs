@@ -113,8 +113,6 @@ pub struct LightSet<'a> {
     sky_weight: f32,
     /// `One`: π times each map's mean luminance.
     environment_weights: Vec<f32>,
-    /// `sky_weight` plus all `environment_weights`.
-    constant_weight: f32,
 }
 
 impl<'a> LightSet<'a> {
@@ -145,7 +143,6 @@ impl<'a> LightSet<'a> {
                 }
             })
             .collect();
-        let constant_weight = sky_weight + environment_weights.iter().sum::<f32>();
         LightSet {
             delta,
             sky,
@@ -153,7 +150,6 @@ impl<'a> LightSet<'a> {
             sampling,
             sky_weight,
             environment_weights,
-            constant_weight,
         }
     }
 
@@ -269,7 +265,7 @@ pub fn radiance_with(
             LightSampling::All => {
                 let mut delta = Vec3::ZERO;
                 for light in &lights.delta {
-                    delta += direct_delta_light(input, light, &vertex, 1.0, &mut rays);
+                    delta += direct_delta_light(input, light, &vertex, &mut rays);
                 }
                 l += beta * delta;
                 if sky.max_element() > 0.0 {
@@ -284,8 +280,7 @@ pub fn radiance_with(
             }
             LightSampling::One => {
                 let u_light = rng.next_f32();
-                let u = rng.next_2d();
-                let (c, total) = direct_one_light(input, lights, u_light, u, &vertex, &mut rays);
+                let (c, total) = direct_one_light(input, lights, u_light, rng, &vertex, &mut rays);
                 l += beta * c;
                 total
             }
@@ -342,70 +337,46 @@ fn delta_weight(ls: &LightSample, v: &Vertex<'_, '_>) -> (f32, Vec3) {
 }
 
 /// Next-event estimation of one light drawn at vertex `v` ([`LightSampling::One`]) with the
-/// draws `u_light` (which light) and `u` (the direction, for the sky and maps); also returns the
-/// vertex's total selection weight (0: no light can contribute, none drawn).
+/// draw `u_light` (which light; the sky's and maps' directions are drawn from `rng` only when
+/// one of them is picked); also returns the vertex's total selection weight (0: no light can
+/// contribute, none drawn).
+///
+/// One pass over the candidates (delta lights, sky, maps) picks each with probability
+/// `weight / total` by reusing `u_light`: candidate `k` replaces the pick so far with
+/// probability `w_k / (w_1 + ... + w_k)`, and `u_light` is rescaled to stay uniform.
 fn direct_one_light(
     input: &RenderInput<'_>,
     lights: &LightSet<'_>,
     u_light: f32,
-    u: [f32; 2],
+    rng: &mut SampleRng,
     v: &Vertex<'_, '_>,
     rays: &mut u64,
 ) -> (Vec3, f32) {
-    let p = v.hit.position;
-    let mut total = lights.constant_weight;
+    let mut r = Pick {
+        u: u_light,
+        total: 0.0,
+        pick: None,
+    };
     for light in &lights.delta {
-        if let Some(ls) = light.sample(p) {
-            total += delta_weight(&ls, v).0;
+        if let Some(ls) = light.sample(v.hit.position) {
+            let (w, wi) = delta_weight(&ls, v);
+            r.offer(Candidate::Delta(ls, wi, w), w);
         }
     }
-    if total <= 0.0 {
-        return (Vec3::ZERO, 0.0);
-    }
-    // Walk the candidates (delta lights, sky, maps) to the one whose bin holds the target; past
-    // the end by rounding, the last candidate that can be drawn.
-    let target = u_light * total;
-    let mut acc = 0.0f32;
-    let mut last = None;
-    for light in &lights.delta {
-        let Some(ls) = light.sample(p) else {
-            continue;
-        };
-        let w = delta_weight(&ls, v).0;
-        if w > 0.0 {
-            acc += w;
-            last = Some(Candidate::Delta(light));
-            if target < acc {
-                return (direct_delta_light(input, light, v, w / total, rays), total);
-            }
-        }
-    }
-    if lights.sky_weight > 0.0 {
-        acc += lights.sky_weight;
-        last = Some(Candidate::Sky);
-        if target < acc {
-            let select = lights.sky_weight / total;
-            return (direct_sky(input, lights.sky, u, v, select, rays), total);
-        }
-    }
+    r.offer(Candidate::Sky, lights.sky_weight);
     for (env, &w) in lights.environments.iter().zip(&lights.environment_weights) {
-        if w > 0.0 {
-            acc += w;
-            last = Some(Candidate::Environment(env, w));
-            if target < acc {
-                return (direct_environment(input, env, u, v, w / total, rays), total);
-            }
-        }
+        r.offer(Candidate::Environment(env, w), w);
     }
-    let c = match last {
-        Some(Candidate::Delta(light)) => {
-            let w = light.sample(p).map_or(0.0, |ls| delta_weight(&ls, v).0);
-            direct_delta_light(input, light, v, w / total, rays)
-        }
+    let (total, pick) = (r.total, r.pick);
+    let c = match pick {
+        _ if total <= 0.0 => Vec3::ZERO,
+        Some(Candidate::Delta(ls, wi, w)) => shadowed_delta(input, &ls, wi, v, w / total, rays),
         Some(Candidate::Sky) => {
+            let u = rng.next_2d();
             direct_sky(input, lights.sky, u, v, lights.sky_weight / total, rays)
         }
         Some(Candidate::Environment(env, w)) => {
+            let u = rng.next_2d();
             direct_environment(input, env, u, v, w / total, rays)
         }
         None => Vec3::ZERO,
@@ -413,22 +384,53 @@ fn direct_one_light(
     (c, total)
 }
 
-/// A light [`direct_one_light`] can draw.
+/// The largest float below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// The running pick of [`direct_one_light`]'s single pass.
+struct Pick<'a> {
+    /// The draw, rescaled to stay uniform in `[0, 1)` given the decisions so far.
+    u: f32,
+    /// Weight of the candidates offered so far.
+    total: f32,
+    pick: Option<Candidate<'a>>,
+}
+
+impl<'a> Pick<'a> {
+    /// Offers candidate `c` of weight `w`: it replaces the pick with probability
+    /// `w / (total + w)`.
+    #[inline]
+    fn offer(&mut self, c: Candidate<'a>, w: f32) {
+        if w > 0.0 {
+            self.total += w;
+            let p = w / self.total;
+            // Rescaled draws stay below 1 despite rounding (and so never divide 0 by 0).
+            if self.u < p {
+                self.pick = Some(c);
+                self.u = (self.u / p).min(ONE_MINUS_EPSILON);
+            } else {
+                self.u = ((self.u - p) / (1.0 - p)).min(ONE_MINUS_EPSILON);
+            }
+        }
+    }
+}
+
+/// A light [`direct_one_light`] can pick, with what its estimate needs.
 #[derive(Clone, Copy)]
 enum Candidate<'a> {
-    Delta(&'a Light),
+    /// A delta light as seen from the vertex, its local direction and its weight.
+    Delta(LightSample, Vec3, f32),
     Sky,
+    /// A map and its weight.
     Environment(&'a EnvironmentMap, f32),
 }
 
-/// Next-event estimation of the point or directional `light` at `v`, drawn with probability
-/// `select` (1 when every light is sampled).
+/// Next-event estimation of the point or directional `light` at `v` (every light sampled).
 #[inline]
 fn direct_delta_light(
     input: &RenderInput<'_>,
     light: &Light,
     v: &Vertex<'_, '_>,
-    select: f32,
     rays: &mut u64,
 ) -> Vec3 {
     let Some(ls) = light.sample(v.hit.position) else {
@@ -438,9 +440,23 @@ fn direct_delta_light(
         return Vec3::ZERO;
     }
     let wi = v.frame.to_local(ls.wi);
-    if wi.z <= 0.0 || select <= 0.0 {
+    if wi.z <= 0.0 {
         return Vec3::ZERO;
     }
+    shadowed_delta(input, &ls, wi, v, 1.0, rays)
+}
+
+/// The shadow ray and estimate of a delta light seen as `ls` from `v` (direction `wi` in the
+/// local frame, above both surfaces), drawn with probability `select` (1: every light sampled).
+#[inline]
+fn shadowed_delta(
+    input: &RenderInput<'_>,
+    ls: &LightSample,
+    wi: Vec3,
+    v: &Vertex<'_, '_>,
+    select: f32,
+    rays: &mut u64,
+) -> Vec3 {
     *rays += 1;
     let shadow = v.hit.spawn_ray(ls.wi);
     let t_max = if ls.distance.is_finite() {
