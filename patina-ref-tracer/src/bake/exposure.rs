@@ -45,12 +45,32 @@ pub fn exposure_at(
     options: &BakeOptions,
     item: u64,
 ) -> ExposureSample {
-    exposure_at_inline(world, position, ng, ns, options, item, &mut Vec::new())
+    exposure_at_inline(
+        world,
+        position,
+        ng,
+        ns,
+        options,
+        item,
+        &mut ExposureScratch::default(),
+    )
 }
 
-/// [`exposure_at`], always inlined: the texture bake's AVX2 texel loop compiles it with the
-/// wider instruction set. `batch` is scratch space (any contents; left cleared), kept by the
+/// Scratch space of [`exposure_at_inline`]: one batch of rays and their answers, kept by the
 /// caller so that a row of texels reuses one allocation.
+#[derive(Debug, Default)]
+pub(crate) struct ExposureScratch {
+    rays: Vec<Ray>,
+    cos: Vec<f32>,
+    occluded: Vec<bool>,
+}
+
+/// Rays traced per batch: the sampling code and the traversal each run in a tight loop of
+/// their own instead of taking turns ray by ray, and occlusion rays go to the BVH in one call.
+const BATCH: usize = 64;
+
+/// [`exposure_at`], always inlined: the texture bake's AVX2 texel loop compiles it with the
+/// wider instruction set. `scratch` may hold anything (it is cleared before use).
 #[inline(always)]
 pub(crate) fn exposure_at_inline(
     world: &World,
@@ -59,39 +79,45 @@ pub(crate) fn exposure_at_inline(
     ns: Vec3,
     options: &BakeOptions,
     item: u64,
-    batch: &mut Vec<(Ray, f32)>,
+    scratch: &mut ExposureScratch,
 ) -> ExposureSample {
     let n_rays = options.exposure_rays.max(1);
     let max_radius = (options.max_distance * 0.5).min(f32::MAX);
     let mut open = 0u32;
     let mut radius = max_radius;
-    let mut trace = |rays: &[(Ray, f32)]| {
-        for &(ray, cos) in rays {
-            if options.accessibility {
-                match world.intersect(&ray, options.max_distance) {
+    let ExposureScratch {
+        rays,
+        cos,
+        occluded,
+    } = scratch;
+    let mut trace = |rays: &[Ray], cos: &[f32], occluded: &mut Vec<bool>| {
+        if options.accessibility {
+            for (ray, &cos) in rays.iter().zip(cos) {
+                match world.intersect(ray, options.max_distance) {
                     None => open += 1,
                     Some(h) => {
                         radius = radius.min(h.t / (2.0 * cos.max(1e-6)));
                     }
                 }
-            } else if !world.is_occluded(&ray, options.max_distance) {
-                open += 1;
             }
+        } else {
+            occluded.resize(rays.len(), false);
+            world.occluded_batch(rays, options.max_distance, occluded);
+            open += occluded.iter().filter(|&&o| !o).count() as u32;
         }
     };
-    // Draw a batch of directions, then trace the batch: the sampling code and the traversal
-    // each run in a tight loop of their own instead of taking turns ray by ray.
-    const BATCH: usize = 64;
-    batch.clear();
-    for_each_exposure_ray(position, ng, ns, options, item, |ray, cos| {
-        batch.push((ray, cos));
-        if batch.len() == BATCH {
-            trace(batch);
-            batch.clear();
+    rays.clear();
+    cos.clear();
+    for_each_exposure_ray(position, ng, ns, options, item, |ray, c| {
+        rays.push(ray);
+        cos.push(c);
+        if rays.len() == BATCH {
+            trace(rays, cos, occluded);
+            rays.clear();
+            cos.clear();
         }
     });
-    trace(batch);
-    batch.clear();
+    trace(rays, cos, occluded);
     ExposureSample {
         exposure: open as f32 / n_rays as f32,
         accessibility: if options.accessibility {

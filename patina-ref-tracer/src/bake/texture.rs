@@ -24,7 +24,7 @@ use glam::{Vec2, Vec3};
 use patina_maps::GeomMaps;
 use rayon::prelude::*;
 
-use super::exposure::exposure_at_inline;
+use super::exposure::{exposure_at_inline, ExposureScratch};
 use super::{assemble, incline, BakeOptions, Progress};
 use crate::error::{try_filled_vec, Error, Result};
 use crate::geometry::world::surface_point;
@@ -155,7 +155,7 @@ impl Row<'_> {
 
     #[inline(always)]
     fn bake_generic(&self, incl: &mut [f32], expo: &mut [f32], access: &mut [f32]) {
-        let mut batch = Vec::with_capacity(64);
+        let mut batch = ExposureScratch::default();
         for (x, (&tri, &b)) in self.triangle.iter().zip(self.barycentric).enumerate() {
             if tri == EMPTY {
                 continue;

@@ -1,19 +1,27 @@
-//! A BVH over triangles: an uncompressed eight-wide tree for CPU traversal, converted once from
-//! `obvhs`'s compressed wide BVH8 (Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal
-//! on GPUs Through Compressed Wide BVHs", HPG 2017) built with PLOC (Meister and Bittner 2018)
-//! plus reinsertion.
+//! A BVH over triangles: an uncompressed eight-wide tree for CPU traversal with leaves of up to
+//! eight triangles tested four at a time, collapsed once from the binary tree that `obvhs` builds
+//! with PLOC (Meister and Bittner 2018) plus reinsertion.
+//!
+//! # Build
+//! `obvhs` builds a binary tree with one triangle per leaf. It is collapsed into the eight-wide
+//! tree by the dynamic programme of Ylitie, Karras and Laine ("Efficient Incoherent Ray
+//! Traversal on GPUs Through Compressed Wide BVHs", HPG 2017, section 4.2; `obvhs` uses it for its
+//! compressed BVH8): for every binary node and every `i` in 1..8, the surface-area cost of turning
+//! its subtree into at most `i` subtrees, each an inner node or a leaf, then the cheapest choice
+//! from the root down. The costs are this traversal's ([`NODE_COST`] per eight-wide node test,
+//! [`BLOCK_COST`] per four-triangle block test, both per unit of box area), so leaves hold up to
+//! [`MAX_LEAF`] triangles where that is cheaper than more nodes; `obvhs`'s own compressed-BVH
+//! converter caps leaves at three triangles, the limit of its node format. Each node's inner
+//! children are stored next to each other. The build runs on one thread so that the tree (and
+//! with it the choice between exactly tied hits) is the same on every machine and thread count.
 //!
 //! # Layout
-//! `obvhs`'s tree is kept as built (same nodes, same child slots, same leaves of at most three
-//! triangles), but each node is stored as a `WideNode`: the eight children's boxes as plain
-//! `f32` arrays, structure of arrays (`lo_x[8]`, `hi_x[8]`, `lo_y[8]`, ...), and one `u32` per
-//! child naming an inner node or a leaf (its first triangle and count). This is the node format
-//! of Embree's BVH8 and of Wald, Benthin and Boulos, "Getting Rid of Packets" (RT 2008): a ray
-//! is tested against all eight boxes with one vector load per plane array, one subtract and one
-//! multiply per array, three min/max per side and one compare, with nothing to decode. The
-//! compressed node (80 bytes, 8-bit planes relative to a per-node grid) is built for GPU memory
-//! bandwidth; on the CPU its decode was about half of every traversal's instructions. The price
-//! is memory: 224 bytes per node instead of 80.
+//! Each node is a `WideNode`: the eight children's boxes as plain `f32` arrays, structure of
+//! arrays (`lo_x[8]`, `hi_x[8]`, `lo_y[8]`, ...), and one `u32` per child naming an inner node or
+//! a leaf (its first block and block count). This is the node format of Embree's BVH8 and of
+//! Wald, Benthin and Boulos, "Getting Rid of Packets" (RT 2008): a ray is tested against all
+//! eight boxes with one vector load per plane array, one subtract and one multiply per array,
+//! three min/max per side and one compare, with nothing to decode. 224 bytes per node.
 //!
 //! The boxes are the exact boxes of their triangles, grown by a margin of about 2^-19 of the
 //! mesh's largest coordinate (see `box_margin`), so that rounding in the box and triangle tests
@@ -22,33 +30,39 @@
 //! the portable path) and scales the far distance by `1 + 2 gamma_3`, after Ize, "Robust BVH Ray
 //! Traversal" (JCGT 2013), so it is conservative for any ray origin, however far.
 //!
-//! Triangles are stored in leaf order with their edges and normal precomputed (the Moller-
-//! Trumbore test of `obvhs`, same arithmetic, so the same bits). Hits map back to the caller's
-//! triangle indices through `obvhs`'s `primitive_indices`. The build runs on one thread so that
-//! the tree (and with it the choice between exactly tied hits) is the same on every machine and
-//! thread count.
+//! A leaf is one or two `TriBlock`s of four triangles in structure-of-arrays form (first corner,
+//! the two edges and the unnormalised normal of `obvhs`'s Moller-Trumbore test, 192 bytes), so one
+//! SSE-width test covers four triangles: the same IEEE operations per lane as `obvhs`'s scalar
+//! `Triangle::intersect` (no fused multiply-adds), so the same bits, and one division for four
+//! triangles instead of one each. Unused lanes of a leaf's last block hold NaN corners, which
+//! every comparison of the test rejects. Hits map back to the caller's triangle indices through
+//! a per-lane index table.
 //!
 //! # Traversal
 //! [`TriangleBvh::intersect`] (closest hit in `(0, t_max]`) visits the nearest child a ray
 //! enters next and pushes the others with their entry distances; popped entries whose entry
 //! distance lies beyond the closest hit so far are dropped (as in Embree's traversal; sorting
-//! all pushed children by distance cost more instructions than it saved). [`TriangleBvh::is_occluded`] stops at the first hit
-//! and does not order. Neither allocates (a tree over 36 levels deep, far deeper than any mesh
-//! here gives, would get its traversal stack from the heap). There is no box test before the
-//! traversal: the root's node test is as cheap. Each query has a copy compiled for AVX2 chosen at
-//! run time (the workspace builds for baseline x86-64); the portable copy runs the same
+//! all pushed children by distance cost more instructions than it saved).
+//! [`TriangleBvh::is_occluded`] stops at the first hit and does not order;
+//! [`TriangleBvh::occluded_batch`] runs it over many rays in one call (the texture bake's rays
+//! come in batches). None allocates (a tree over 36 levels deep, far deeper than any mesh here
+//! gives, would get its traversal stack from the heap). There is no box test before the
+//! traversal: the root's node test is as cheap. Each query has a copy compiled for AVX2 chosen
+//! at run time (the workspace builds for baseline x86-64); the portable copy runs the same
 //! arithmetic lane by lane and so returns the same hits.
 //!
-//! Counted with callgrind against the compressed-node traversal this replaces: a texture-space
-//! bake occlusion ray on the statue takes about 520 instructions instead of 1,210; in the render
-//! profile the BVH side of the closest-hit and occlusion queries takes 38% and 32% fewer.
+//! Counted with callgrind on the texture-space bake's occlusion rays on the statue (128x128
+//! texels, 64 rays each), per ray: 6.3 node tests and 2.05 block tests (the three-triangle
+//! leaves of `obvhs`'s compressed tree took 6.7 node tests and 3.6 scalar triangle tests). The
+//! instruction count is about the same as with scalar triangle tests (the block test is the
+//! longer one), but without a data-dependent branch per triangle the rays run about 15% faster.
 
 use std::mem::MaybeUninit;
 
 use glam::{Vec3, Vec3A};
 use obvhs::{
-    bvh2::reinsertion::ReinsertionOptimizer,
-    cwbvh::{bvh2_to_cwbvh::bvh2_to_cwbvh, CwBvh},
+    aabb::Aabb,
+    bvh2::{node::Bvh2Node, reinsertion::ReinsertionOptimizer},
     ploc::{PlocBuilder, PlocSearchDistance, SortPrecision},
     triangle::Triangle,
 };
@@ -69,9 +83,10 @@ pub struct TriangleHit {
 pub struct TriangleBvh {
     /// Node 0 is the root (when there are triangles).
     nodes: Vec<WideNode>,
-    /// Triangles in leaf order.
-    tris: Vec<PreTriangle>,
-    /// For each triangle in leaf order, its index in the input.
+    /// Triangles in leaf order, four to a block.
+    blocks: Vec<TriBlock>,
+    /// For each lane of each block (`4 * block + lane`), the triangle's index in the input
+    /// (`u32::MAX` for unused lanes).
     input_index: Vec<u32>,
     /// Stack entries a traversal can need at most (7 per level below the root, plus one).
     stack_need: usize,
@@ -86,59 +101,54 @@ pub struct TriangleBvh {
 #[repr(C, align(32))]
 struct WideNode {
     planes: [[f32; 8]; 6],
-    /// [`LEAF`] clear: index of an inner node. Set: a leaf, with its first triangle in bits
-    /// 2..31 and its triangle count (1 to 3) in bits 0..2. Unused for empty slots.
+    /// [`LEAF`] clear: index of an inner node. Set: a leaf, with its first block in bits 2..31
+    /// and its block count minus one in bits 0..2. Unused for empty slots.
     child: [u32; 8],
 }
 
 /// Marks a child reference as a leaf.
 const LEAF: u32 = 1 << 31;
 
-/// A triangle with what `obvhs`'s Moller-Trumbore test derives from the corners precomputed.
+/// Triangles per block (one SSE vector per quantity).
+const LANES: usize = 4;
+
+/// Most triangles in one leaf (two blocks).
+const MAX_LEAF: usize = 8;
+
+/// Cost of testing one eight-wide node, per unit of its box's area (the unit of the collapse's
+/// cost model).
+const NODE_COST: f32 = 1.0;
+
+/// Cost of testing one block of four triangles, per unit of its leaf's box area, relative to
+/// [`NODE_COST`] (from callgrind counts of the two tests: about 55 and 40 instructions).
+const BLOCK_COST: f32 = 1.35;
+
+/// Four triangles as `obvhs`'s Moller-Trumbore test uses them, one array per quantity and lane:
+/// `v[0..3]` the first corner `v0` (x, y, z), `v[3..6]` `e1 = v0 - v1`, `v[6..9]`
+/// `e2 = v2 - v0`, `v[9..12]` `n = e1 x e2`. Unused lanes hold NaN.
 #[derive(Clone, Copy, Debug)]
-#[repr(C)]
-struct PreTriangle {
-    v0: Vec3A,
-    /// `v0 - v1`.
-    e1: Vec3A,
-    /// `v2 - v0`.
-    e2: Vec3A,
-    /// `e1 x e2`.
-    n: Vec3A,
+#[repr(C, align(64))]
+struct TriBlock {
+    v: [[f32; LANES]; 12],
 }
 
-impl PreTriangle {
-    fn new(t: &Triangle) -> Self {
+impl TriBlock {
+    /// A block of unused lanes.
+    const EMPTY: TriBlock = TriBlock {
+        v: [[f32::NAN; LANES]; 12],
+    };
+
+    /// Puts `t` in `lane`, with the edges and normal `obvhs` derives from it (the same
+    /// operations as its `Triangle::intersect`, so the same bits).
+    fn set(&mut self, lane: usize, t: &Triangle) {
         let e1 = t.v0 - t.v1;
         let e2 = t.v2 - t.v0;
-        PreTriangle {
-            v0: t.v0,
-            e1,
-            e2,
-            n: e1.cross(e2),
-        }
-    }
-
-    /// `obvhs`'s `Triangle::intersect` with `tmin = 0`, operation for operation (so bit for bit):
-    /// the ray parameter of the hit, or infinity when the ray misses or the hit lies outside
-    /// `[0, tmax]`.
-    #[inline(always)]
-    fn intersect(&self, ray: &TraceRay) -> f32 {
-        let c = self.v0 - ray.origin;
-        let r = ray.direction.cross(c);
-        let inv_det = 1.0 / self.n.dot(ray.direction);
-        let u = r.dot(self.e2) * inv_det;
-        let v = r.dot(self.e1) * inv_det;
-        let w = 1.0 - u - v;
-        // Any negative barycentric (negative zero included, as in `obvhs`) is a miss.
-        let signs = u.to_bits() | v.to_bits() | w.to_bits();
-        if inv_det != 0.0 && signs & 0x8000_0000 == 0 {
-            let t = self.n.dot(c) * inv_det;
-            if t >= 0.0 && t <= ray.tmax {
-                return t;
+        let n = e1.cross(e2);
+        for (k, q) in [t.v0, e1, e2, n].iter().enumerate() {
+            for axis in 0..3 {
+                self.v[3 * k + axis][lane] = q[axis];
             }
         }
-        f32::INFINITY
     }
 }
 
@@ -171,6 +181,9 @@ struct TraceRay {
     near: [usize; 3],
     /// Hits beyond this are not wanted; shrinks to the closest hit found so far.
     tmax: f32,
+    /// `min(tmax, f32::MAX)`: an occlusion test's bound, which also rejects the infinite
+    /// distance of a miss for unbounded rays.
+    any_bound: f32,
 }
 
 impl TraceRay {
@@ -188,6 +201,7 @@ impl TraceRay {
             neg_inv: (-(Vec3A::ONE / clamped)).to_array(),
             near: [negative & 1, 2 + ((negative >> 1) & 1), 4 + (negative >> 2)],
             tmax,
+            any_bound: tmax.min(f32::MAX),
         }
     }
 }
@@ -227,7 +241,7 @@ impl TriangleBvh {
         if input.is_empty() {
             return TriangleBvh {
                 nodes: Vec::new(),
-                tris: Vec::new(),
+                blocks: Vec::new(),
                 input_index: Vec::new(),
                 stack_need: 1,
             };
@@ -243,27 +257,23 @@ impl TriangleBvh {
             3,
         );
         ReinsertionOptimizer::default().run(&mut bvh2, 0.05, None);
-        let cw = bvh2_to_cwbvh(&bvh2, 3, true, false);
-        drop(bvh2);
-        let ordered: Vec<Triangle> = cw
-            .primitive_indices
-            .iter()
-            .map(|&i| input[i as usize])
-            .collect();
-        drop(input);
-        let margin = box_margin(&ordered);
-        let mut nodes = vec![
-            WideNode {
-                planes: [[0.0; 8]; 6],
-                child: [0; 8],
-            };
-            cw.nodes.len()
-        ];
-        let depth = convert_node(&cw, 0, &ordered, margin, &mut nodes).1;
+        let plan = Collapse::plan(&bvh2.nodes);
+        let mut out = Output {
+            bvh2: &bvh2.nodes,
+            bvh2_prims: &bvh2.primitive_indices,
+            plan: &plan,
+            tris: &input,
+            margin: box_margin(&input),
+            nodes: Vec::new(),
+            blocks: Vec::new(),
+            input_index: Vec::new(),
+            leaf: Vec::with_capacity(MAX_LEAF),
+        };
+        let depth = out.root();
         TriangleBvh {
-            nodes,
-            tris: ordered.iter().map(PreTriangle::new).collect(),
-            input_index: cw.primitive_indices,
+            nodes: out.nodes,
+            blocks: out.blocks,
+            input_index: out.input_index,
             stack_need: 7 * depth + 1,
         }
     }
@@ -272,21 +282,22 @@ impl TriangleBvh {
     #[inline]
     #[must_use]
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.input_index.iter().filter(|&&i| i != u32::MAX).count()
     }
 
     /// Whether there are no triangles.
     #[inline]
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
+        self.blocks.is_empty()
     }
 
-    /// Bytes of memory the tree holds (nodes, triangles, index map), for the scale benchmark.
+    /// Bytes of memory the tree holds (nodes, triangle blocks, index map), for the scale
+    /// benchmark.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<WideNode>()
-            + self.tris.capacity() * std::mem::size_of::<PreTriangle>()
+            + self.blocks.capacity() * std::mem::size_of::<TriBlock>()
             + self.input_index.capacity() * 4
     }
 
@@ -326,14 +337,36 @@ impl TriangleBvh {
         self.is_occluded_portable(ray)
     }
 
-    /// Closest hit with the portable node test.
-    fn intersect_portable(&self, ray: TraceRay) -> Option<TriangleHit> {
-        self.closest_with(ray, &PortableTest)
+    /// [`TriangleBvh::is_occluded`] for each of `rays` up to `t_max`, skipping the rays whose
+    /// `occluded` entry is already `true` and setting it for those that are occluded
+    /// (`occluded` has one entry per ray). The same answers as one call per ray, with the
+    /// per-call work (feature check, stack set-up) done once.
+    ///
+    /// # Panics
+    /// If `occluded` and `rays` differ in length.
+    pub fn occluded_batch(&self, rays: &[Ray], t_max: f32, occluded: &mut [bool]) {
+        assert_eq!(rays.len(), occluded.len(), "one flag per ray");
+        if self.nodes.is_empty() {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.occluded_batch_avx2(rays, t_max, occluded) };
+            }
+        }
+        self.occluded_batch_with(rays, t_max, occluded, &Portable);
     }
 
-    /// Any hit with the portable node test.
+    /// Closest hit with the portable kernels.
+    fn intersect_portable(&self, ray: TraceRay) -> Option<TriangleHit> {
+        self.closest_with(ray, &Portable)
+    }
+
+    /// Any hit with the portable kernels.
     fn is_occluded_portable(&self, ray: TraceRay) -> bool {
-        self.any_with(ray, &PortableTest)
+        self.any_with(ray, &Portable)
     }
 
     /// Closest hit compiled for AVX2.
@@ -341,7 +374,7 @@ impl TriangleBvh {
     #[target_feature(enable = "avx2,fma,sse4.1,sse4.2,bmi1,bmi2,lzcnt,popcnt")]
     unsafe fn intersect_avx2(&self, ray: TraceRay) -> Option<TriangleHit> {
         // This function only runs on CPUs with AVX2.
-        self.closest_with(ray, &Avx2Test)
+        self.closest_with(ray, &Avx2)
     }
 
     /// Any hit compiled for AVX2.
@@ -349,39 +382,72 @@ impl TriangleBvh {
     #[target_feature(enable = "avx2,fma,sse4.1,sse4.2,bmi1,bmi2,lzcnt,popcnt")]
     unsafe fn is_occluded_avx2(&self, ray: TraceRay) -> bool {
         // This function only runs on CPUs with AVX2.
-        self.any_with(ray, &Avx2Test)
+        self.any_with(ray, &Avx2)
     }
 
-    /// Closest-hit traversal with the node test `node_hits`.
+    /// A batch of any-hit queries compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,sse4.1,sse4.2,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn occluded_batch_avx2(&self, rays: &[Ray], t_max: f32, occluded: &mut [bool]) {
+        // This function only runs on CPUs with AVX2.
+        self.occluded_batch_with(rays, t_max, occluded, &Avx2);
+    }
+
+    /// Closest-hit traversal with the kernels `k`.
     #[inline(always)]
-    fn closest_with(&self, mut ray: TraceRay, node_hits: &impl NodeTest) -> Option<TriangleHit> {
+    fn closest_with(&self, mut ray: TraceRay, k: &impl Kernels) -> Option<TriangleHit> {
         let mut query = Closest {
-            tris: &self.tris,
+            blocks: &self.blocks,
             best: u32::MAX,
             best_t: f32::INFINITY,
         };
         // (`Vec::new` does not allocate.)
         let (mut local, mut heap) = ([MaybeUninit::uninit(); STACK_SIZE], Vec::new());
         let stack = self.stack(&mut local, &mut heap);
-        traverse::<true>(&self.nodes, &mut ray, stack, node_hits, &mut query);
+        traverse::<true>(&self.nodes, &mut ray, stack, k, &mut query);
         (query.best != u32::MAX).then(|| TriangleHit {
             triangle: self.input_index[query.best as usize],
             t: query.best_t,
         })
     }
 
-    /// Any-hit traversal with the node test `node_hits`.
+    /// Any-hit traversal with the kernels `k`.
     #[inline(always)]
-    fn any_with(&self, mut ray: TraceRay, node_hits: &impl NodeTest) -> bool {
+    fn any_with(&self, mut ray: TraceRay, k: &impl Kernels) -> bool {
         let mut query = Any {
-            tris: &self.tris,
+            blocks: &self.blocks,
             occluded: false,
         };
         // (`Vec::new` does not allocate.)
         let (mut local, mut heap) = ([MaybeUninit::uninit(); STACK_SIZE], Vec::new());
         let stack = self.stack(&mut local, &mut heap);
-        traverse::<false>(&self.nodes, &mut ray, stack, node_hits, &mut query);
+        traverse::<false>(&self.nodes, &mut ray, stack, k, &mut query);
         query.occluded
+    }
+
+    /// Any-hit traversals of a batch of rays with the kernels `k`, sharing one stack.
+    #[inline(always)]
+    fn occluded_batch_with(
+        &self,
+        rays: &[Ray],
+        t_max: f32,
+        occluded: &mut [bool],
+        k: &impl Kernels,
+    ) {
+        let (mut local, mut heap) = ([MaybeUninit::uninit(); STACK_SIZE], Vec::new());
+        let stack = self.stack(&mut local, &mut heap);
+        for (ray, flag) in rays.iter().zip(occluded.iter_mut()) {
+            if *flag {
+                continue;
+            }
+            let mut query = Any {
+                blocks: &self.blocks,
+                occluded: false,
+            };
+            let mut ray = TraceRay::new(ray, t_max);
+            traverse::<false>(&self.nodes, &mut ray, stack, k, &mut query);
+            *flag = query.occluded;
+        }
     }
 
     /// A traversal stack large enough for this tree: `local` (on the machine stack), or for a
@@ -402,17 +468,225 @@ impl TriangleBvh {
     }
 }
 
-/// Fills `nodes[index]` from `obvhs`'s node `index` (children first) and returns the union of
-/// its child boxes and the depth of its subtree in nodes.
-fn convert_node(
-    cw: &CwBvh,
-    index: usize,
-    tris: &[Triangle],
+/// The collapse's decisions for every binary node (see the module documentation).
+struct Collapse {
+    /// Per binary node: whether, as one child of a wide node, it is best a leaf (else an inner
+    /// node).
+    leaf: Vec<bool>,
+    /// Per binary node and `i` in 0..8: how its subtree is best split into at most `i + 1`
+    /// subtrees: 0 for as in `i - 1` (for `i = 0`: the node itself), else the number `k` of
+    /// subtrees its left child gets (the right child gets `i + 1 - k`).
+    split: Vec<[u8; 8]>,
+}
+
+impl Collapse {
+    /// The decisions over `nodes` (a binary tree, root at 0, children at `first_index` and
+    /// `first_index + 1`, leaves with at most [`MAX_LEAF`] primitives).
+    fn plan(nodes: &[Bvh2Node]) -> Collapse {
+        let mut c = Collapse {
+            leaf: vec![false; nodes.len()],
+            split: vec![[0; 8]; nodes.len()],
+        };
+        let mut cost = vec![[0.0f32; 8]; nodes.len()];
+        let mut prims = vec![0u32; nodes.len()];
+        // Children before parents, without recursion: the nodes in depth-first order, then
+        // backwards.
+        let mut order = Vec::with_capacity(nodes.len());
+        let mut todo = vec![0usize];
+        while let Some(n) = todo.pop() {
+            order.push(n);
+            if !nodes[n].is_leaf() {
+                let first = nodes[n].first_index as usize;
+                todo.extend([first, first + 1]);
+            }
+        }
+        for &n in order.iter().rev() {
+            let node = &nodes[n];
+            let area = half_area(node.aabb());
+            let leaf_cost = |p: u32| {
+                if p as usize <= MAX_LEAF {
+                    area * BLOCK_COST * p.div_ceil(LANES as u32) as f32
+                } else {
+                    f32::INFINITY
+                }
+            };
+            if node.is_leaf() {
+                assert!(
+                    node.prim_count as usize <= MAX_LEAF,
+                    "binary leaves hold at most {MAX_LEAF} triangles"
+                );
+                prims[n] = node.prim_count;
+                cost[n] = [leaf_cost(node.prim_count); 8];
+                c.leaf[n] = true;
+                continue;
+            }
+            let (l, r) = (node.first_index as usize, node.first_index as usize + 1);
+            prims[n] = prims[l] + prims[r];
+            // Best split of the subtree into at most `j` subtrees (j >= 2), and its `k`.
+            let split = |j: usize| {
+                (1..j)
+                    .map(|k| (cost[l][k - 1] + cost[r][j - k - 1], k as u8))
+                    .fold((f32::INFINITY, 0u8), |a, b| if b.0 < a.0 { b } else { a })
+            };
+            let (inner, k8) = split(8);
+            let inner = inner + area * NODE_COST;
+            let as_leaf = leaf_cost(prims[n]);
+            c.leaf[n] = as_leaf <= inner;
+            let mut row = [0.0f32; 8];
+            let mut decision = [0u8; 8];
+            row[0] = as_leaf.min(inner);
+            // An inner node's own children: the best split into eight.
+            decision[0] = k8;
+            for i in 1..8 {
+                let (s, k) = split(i + 1);
+                if s < row[i - 1] {
+                    row[i] = s;
+                    decision[i] = k;
+                } else {
+                    row[i] = row[i - 1];
+                }
+            }
+            cost[n] = row;
+            c.split[n] = decision;
+        }
+        c
+    }
+}
+
+/// Half the surface area of a box (zero for an empty one).
+fn half_area(b: &Aabb) -> f32 {
+    let d = (b.max - b.min).max(Vec3A::ZERO);
+    (d.x + d.y) * d.z + d.x * d.y
+}
+
+/// The wide tree being written from the binary tree and the collapse's decisions.
+struct Output<'a> {
+    bvh2: &'a [Bvh2Node],
+    bvh2_prims: &'a [u32],
+    plan: &'a Collapse,
+    tris: &'a [Triangle],
     margin: f32,
-    nodes: &mut [WideNode],
-) -> ([Vec3A; 2], usize) {
-    let node = cw.nodes[index];
-    let mut out = WideNode {
+    nodes: Vec<WideNode>,
+    blocks: Vec<TriBlock>,
+    input_index: Vec<u32>,
+    /// Scratch: the triangles of the leaf being written.
+    leaf: Vec<u32>,
+}
+
+impl Output<'_> {
+    /// Writes the whole tree; returns its depth in nodes.
+    fn root(&mut self) -> usize {
+        self.nodes.push(WideNode::EMPTY);
+        if self.plan.leaf[0] {
+            // The whole mesh is one leaf: a root with one child.
+            let (b, reference) = self.leaf(0);
+            self.nodes[0].set(0, reference, b, self.margin);
+            1
+        } else {
+            self.inner(0, 0).1
+        }
+    }
+
+    /// Writes wide node `index` for the inner binary node `n`; returns the exact box of its
+    /// triangles and the depth of its subtree in nodes.
+    fn inner(&mut self, index: usize, n: usize) -> ([Vec3A; 2], usize) {
+        let mut children = [0usize; 8];
+        let mut count = 0;
+        let first = self.bvh2[n].first_index as usize;
+        let k = usize::from(self.plan.split[n][0]);
+        self.forest(first, k, &mut children, &mut count);
+        self.forest(first + 1, 8 - k, &mut children, &mut count);
+        // The inner children get consecutive nodes.
+        let mut at = [0usize; 8];
+        for (slot, &c) in children[..count].iter().enumerate() {
+            if !self.plan.leaf[c] {
+                at[slot] = self.nodes.len();
+                self.nodes.push(WideNode::EMPTY);
+            }
+        }
+        let mut node = WideNode::EMPTY;
+        let mut all = [Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)];
+        let mut depth = 1;
+        for (slot, &c) in children[..count].iter().enumerate() {
+            let (b, reference) = if self.plan.leaf[c] {
+                self.leaf(c)
+            } else {
+                let (b, d) = self.inner(at[slot], c);
+                depth = depth.max(d + 1);
+                (b, at[slot] as u32)
+            };
+            all = [all[0].min(b[0]), all[1].max(b[1])];
+            node.set(slot, reference, b, self.margin);
+        }
+        self.nodes[index] = node;
+        (all, depth)
+    }
+
+    /// Appends the roots of the best split of binary node `n`'s subtree into at most `i`
+    /// subtrees to `out`.
+    fn forest(&self, n: usize, i: usize, out: &mut [usize; 8], count: &mut usize) {
+        let mut i = i;
+        loop {
+            if i <= 1 || self.bvh2[n].is_leaf() {
+                out[*count] = n;
+                *count += 1;
+                return;
+            }
+            let k = usize::from(self.plan.split[n][i - 1]);
+            if k == 0 {
+                i -= 1;
+                continue;
+            }
+            let first = self.bvh2[n].first_index as usize;
+            self.forest(first, k, out, count);
+            self.forest(first + 1, i - k, out, count);
+            return;
+        }
+    }
+
+    /// Writes the leaf of all triangles under binary node `n`; returns their exact box and the
+    /// leaf reference.
+    fn leaf(&mut self, n: usize) -> ([Vec3A; 2], u32) {
+        self.leaf.clear();
+        let mut todo = vec![n];
+        while let Some(m) = todo.pop() {
+            let node = &self.bvh2[m];
+            if node.is_leaf() {
+                let first = node.first_index as usize;
+                let prims = &self.bvh2_prims[first..first + node.prim_count as usize];
+                self.leaf.extend_from_slice(prims);
+            } else {
+                // Right pushed first so the left subtree's triangles come first.
+                todo.extend([node.first_index as usize + 1, node.first_index as usize]);
+            }
+        }
+        debug_assert!((1..=MAX_LEAF).contains(&self.leaf.len()));
+        let first = self.blocks.len();
+        assert!(first < (1 << 29), "too many triangle blocks");
+        let mut b = [Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)];
+        for chunk in self.leaf.chunks(LANES) {
+            let mut block = TriBlock::EMPTY;
+            for (lane, &i) in chunk.iter().enumerate() {
+                let t = &self.tris[i as usize];
+                block.set(lane, t);
+                b = [
+                    b[0].min(t.v0).min(t.v1).min(t.v2),
+                    b[1].max(t.v0).max(t.v1).max(t.v2),
+                ];
+            }
+            self.blocks.push(block);
+            self.input_index.extend(chunk);
+            self.input_index
+                .extend(std::iter::repeat_n(u32::MAX, LANES - chunk.len()));
+        }
+        let count = self.blocks.len() - first;
+        (b, LEAF | (first as u32) << 2 | (count as u32 - 1))
+    }
+}
+
+impl WideNode {
+    /// A node with eight empty slots.
+    const EMPTY: WideNode = WideNode {
         planes: [
             [f32::INFINITY; 8],
             [f32::NEG_INFINITY; 8],
@@ -423,74 +697,51 @@ fn convert_node(
         ],
         child: [0; 8],
     };
-    let mut all = [Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)];
-    let mut depth = 1;
-    for slot in 0..8 {
-        let meta = node.child_meta[slot];
-        if meta == 0 {
-            continue;
-        }
-        let [lo, hi] = if node.imask & (1 << slot) != 0 {
-            // Inner children are stored consecutively from `child_base_idx`, in slot order.
-            let child = node.child_base_idx as usize
-                + (u32::from(node.imask) & ((1 << slot) - 1)).count_ones() as usize;
-            out.child[slot] = child as u32;
-            let (b, d) = convert_node(cw, child, tris, margin, nodes);
-            depth = depth.max(d + 1);
-            b
-        } else {
-            // A leaf: offset from `primitive_base_idx` in the low 5 bits, count in unary above.
-            let first = node.primitive_base_idx as usize + usize::from(meta & 0x1f);
-            let count = (meta >> 5).count_ones() as usize;
-            assert!(first < (1 << 29) && (1..=3).contains(&count));
-            out.child[slot] = LEAF | (first as u32) << 2 | count as u32;
-            tris[first..first + count].iter().fold(
-                [Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)],
-                |[lo, hi], t| {
-                    [
-                        lo.min(t.v0).min(t.v1).min(t.v2),
-                        hi.max(t.v0).max(t.v1).max(t.v2),
-                    ]
-                },
-            )
-        };
-        all = [all[0].min(lo), all[1].max(hi)];
+
+    /// Puts the child `reference` with the exact box `[lo, hi]`, grown by `margin`, in `slot`.
+    fn set(&mut self, slot: usize, reference: u32, [lo, hi]: [Vec3A; 2], margin: f32) {
         let (lo, hi) = (lo - Vec3A::splat(margin), hi + Vec3A::splat(margin));
         for axis in 0..3 {
-            out.planes[2 * axis][slot] = lo[axis];
-            out.planes[2 * axis + 1][slot] = hi[axis];
+            self.planes[2 * axis][slot] = lo[axis];
+            self.planes[2 * axis + 1][slot] = hi[axis];
         }
+        self.child[slot] = reference;
     }
-    nodes[index] = out;
-    (all, depth)
 }
 
-/// What a query does with each triangle of each leaf its ray enters (a trait with inlined
-/// methods rather than a closure, so the triangle test inlines at each of the traversal's call
-/// sites).
+/// What a query does with each block of each leaf its ray enters (a trait with inlined methods
+/// rather than a closure, so the block test inlines at the traversal's call site).
 trait Query {
-    /// Tests the triangle at `index` (leaf order); may shorten `ray.tmax`; `true` stops.
-    fn triangle(&mut self, index: u32, ray: &mut TraceRay) -> bool;
+    /// Tests the block at `index` with the kernels `k`; may shorten `ray.tmax`; `true` stops.
+    fn block(&mut self, index: u32, ray: &mut TraceRay, k: &impl Kernels) -> bool;
 }
 
 /// The closest hit so far.
 struct Closest<'a> {
-    tris: &'a [PreTriangle],
+    blocks: &'a [TriBlock],
+    /// Lane (`4 * block + lane`) of the closest hit, `u32::MAX` for none yet.
     best: u32,
     best_t: f32,
 }
 
 impl Query for Closest<'_> {
     #[inline(always)]
-    fn triangle(&mut self, index: u32, ray: &mut TraceRay) -> bool {
-        debug_assert!((index as usize) < self.tris.len());
-        // SAFETY: leaf references are built from ranges of the triangles (`convert_node`).
-        let t = unsafe { self.tris.get_unchecked(index as usize) }.intersect(ray);
-        // The triangle test accepts t >= 0: reject the zero-distance self-hit.
-        if t > 0.0 && t < ray.tmax {
-            self.best = index;
-            self.best_t = t;
-            ray.tmax = t;
+    fn block(&mut self, index: u32, ray: &mut TraceRay, k: &impl Kernels) -> bool {
+        debug_assert!((index as usize) < self.blocks.len());
+        // SAFETY: leaf references are built from ranges of the blocks (`Output::leaf`).
+        let block = unsafe { self.blocks.get_unchecked(index as usize) };
+        let mut t = [0.0f32; LANES];
+        let mut mask = k.block_closest(block, ray, &mut t);
+        // The nearest hit lane; of exactly tied ones the first, as a triangle-by-triangle test
+        // would keep.
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if t[lane] < ray.tmax {
+                ray.tmax = t[lane];
+                self.best = index * LANES as u32 + lane as u32;
+                self.best_t = t[lane];
+            }
         }
         false
     }
@@ -498,30 +749,28 @@ impl Query for Closest<'_> {
 
 /// Whether any hit was found.
 struct Any<'a> {
-    tris: &'a [PreTriangle],
+    blocks: &'a [TriBlock],
     occluded: bool,
 }
 
 impl Query for Any<'_> {
     #[inline(always)]
-    fn triangle(&mut self, index: u32, ray: &mut TraceRay) -> bool {
-        debug_assert!((index as usize) < self.tris.len());
-        // SAFETY: leaf references are built from ranges of the triangles (`convert_node`).
-        let t = unsafe { self.tris.get_unchecked(index as usize) }.intersect(ray);
-        // A miss comes back as infinity, which `t <= tmax` alone would accept for an unbounded
-        // ray: require a finite distance (`t <= f32::MAX`, one comparison).
-        self.occluded = t > 0.0 && t <= ray.tmax && t <= f32::MAX;
+    fn block(&mut self, index: u32, ray: &mut TraceRay, k: &impl Kernels) -> bool {
+        debug_assert!((index as usize) < self.blocks.len());
+        // SAFETY: leaf references are built from ranges of the blocks (`Output::leaf`).
+        let block = unsafe { self.blocks.get_unchecked(index as usize) };
+        self.occluded = k.block_occludes(block, ray);
         self.occluded
     }
 }
 
-/// The traversal loop shared by both queries and both node tests.
+/// The traversal loop shared by both queries and both sets of kernels.
 ///
-/// `node_hits.hits(node, ray, t_near)` returns the mask of children whose box the ray enters within
-/// `[0, ray.tmax]` and writes their entry distances to `t_near`. `query` is given each triangle
-/// (position in leaf order) of each leaf entered. With `ORDERED`, the nearest child
-/// entered is visited first and popped entries that start beyond `ray.tmax` are skipped (for the
-/// closest hit); without, children go in slot order.
+/// `k.node_hits(node, ray, t_near)` returns the mask of children whose box the ray enters
+/// within `[0, ray.tmax]` and writes their entry distances to `t_near`. `query` is given each
+/// block of each leaf entered. With `ORDERED`, the nearest child entered is visited first and
+/// popped entries that start beyond `ray.tmax` are skipped (for the closest hit); without,
+/// children go in slot order.
 ///
 /// `stack` must hold at least the tree's `stack_need` entries.
 #[inline(always)]
@@ -529,7 +778,7 @@ fn traverse<const ORDERED: bool>(
     nodes: &[WideNode],
     ray: &mut TraceRay,
     stack: &mut [MaybeUninit<Entry>],
-    node_hits: &impl NodeTest,
+    k: &impl Kernels,
     query: &mut impl Query,
 ) {
     let mut len = 0usize;
@@ -538,9 +787,9 @@ fn traverse<const ORDERED: bool>(
     loop {
         if current & LEAF == 0 {
             debug_assert!((current as usize) < nodes.len());
-            // SAFETY: inner references are node indices (`convert_node`), and the root exists.
+            // SAFETY: inner references are node indices (`Output::inner`), and the root exists.
             let node = unsafe { nodes.get_unchecked(current as usize) };
-            let mut mask = node_hits.hits(node, ray, &mut t_near);
+            let mut mask = k.node_hits(node, ray, &mut t_near);
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -581,8 +830,8 @@ fn traverse<const ORDERED: bool>(
             }
         } else {
             let first = (current & !LEAF) >> 2;
-            for index in first..first + (current & 3) {
-                if query.triangle(index, ray) {
+            for index in first..=first + (current & 3) {
+                if query.block(index, ray, k) {
                     return;
                 }
             }
@@ -603,35 +852,163 @@ fn traverse<const ORDERED: bool>(
     }
 }
 
-/// A node test (a trait with inlined methods rather than a closure, so that the test inlines
-/// into the traversal loop, and for AVX2 into the function compiled for it).
-trait NodeTest {
+/// The node and block tests (a trait with inlined methods rather than closures, so that the
+/// tests inline into the traversal loop, and for AVX2 into the functions compiled for it).
+trait Kernels {
     /// The mask of children whose box `ray` enters within `[0, ray.tmax]`; their entry
     /// distances go to `t_near`.
-    fn hits(&self, node: &WideNode, ray: &TraceRay, t_near: &mut [f32; 8]) -> u32;
+    fn node_hits(&self, node: &WideNode, ray: &TraceRay, t_near: &mut [f32; 8]) -> u32;
+
+    /// Whether a triangle of `block` is hit with `0 < t <= ray.any_bound`: `obvhs`'s
+    /// `Triangle::intersect` (`tmin = 0`, `tmax = ray.tmax`) per lane, then `t > 0` and finite.
+    fn block_occludes(&self, block: &TriBlock, ray: &TraceRay) -> bool;
+
+    /// The mask of lanes of `block` hit with `0 < t < ray.tmax` (`obvhs`'s test per lane, then
+    /// the closest-hit bound), their distances in `t`.
+    fn block_closest(&self, block: &TriBlock, ray: &TraceRay, t: &mut [f32; LANES]) -> u32;
 }
 
-/// [`node_hits_portable`].
-struct PortableTest;
+/// [`node_hits_portable`] and [`block_portable`].
+struct Portable;
 
-impl NodeTest for PortableTest {
+impl Kernels for Portable {
     #[inline(always)]
-    fn hits(&self, node: &WideNode, ray: &TraceRay, t_near: &mut [f32; 8]) -> u32 {
+    fn node_hits(&self, node: &WideNode, ray: &TraceRay, t_near: &mut [f32; 8]) -> u32 {
         node_hits_portable(node, ray, t_near)
     }
+
+    #[inline(always)]
+    fn block_occludes(&self, block: &TriBlock, ray: &TraceRay) -> bool {
+        let mut t = [0.0; LANES];
+        let valid = block_portable(block, ray, &mut t);
+        let mut hits = 0;
+        for (lane, &t) in t.iter().enumerate() {
+            hits |= u32::from(t > 0.0 && t <= ray.any_bound) << lane;
+        }
+        valid & hits != 0
+    }
+
+    #[inline(always)]
+    fn block_closest(&self, block: &TriBlock, ray: &TraceRay, t: &mut [f32; LANES]) -> u32 {
+        let valid = block_portable(block, ray, t);
+        let mut hits = 0;
+        for (lane, &t) in t.iter().enumerate() {
+            hits |= u32::from(t > 0.0 && t < ray.tmax) << lane;
+        }
+        valid & hits
+    }
 }
 
-/// [`node_hits_avx2`]; to be used only where the CPU supports AVX2.
+/// [`node_hits_avx2`] and [`block_avx2`]; to be used only where the CPU supports AVX2.
 #[cfg(target_arch = "x86_64")]
-struct Avx2Test;
+struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
-impl NodeTest for Avx2Test {
+impl Kernels for Avx2 {
     #[inline(always)]
-    fn hits(&self, node: &WideNode, ray: &TraceRay, t_near: &mut [f32; 8]) -> u32 {
-        // SAFETY: `Avx2Test` is only used in functions that run on CPUs with AVX2.
+    fn node_hits(&self, node: &WideNode, ray: &TraceRay, t_near: &mut [f32; 8]) -> u32 {
+        // SAFETY: `Avx2` is only used in functions that run on CPUs with AVX2.
         unsafe { node_hits_avx2(node, ray, t_near) }
     }
+
+    #[inline(always)]
+    fn block_occludes(&self, block: &TriBlock, ray: &TraceRay) -> bool {
+        use std::arch::x86_64::*;
+        // SAFETY: `Avx2` is only used in functions that run on CPUs with AVX2.
+        unsafe {
+            let (t, valid) = block_avx2(block, ray);
+            let hit = _mm_and_ps(
+                _mm_cmpgt_ps(t, _mm_setzero_ps()),
+                _mm_cmple_ps(t, _mm_set1_ps(ray.any_bound)),
+            );
+            valid & _mm_movemask_ps(hit) as u32 != 0
+        }
+    }
+
+    #[inline(always)]
+    fn block_closest(&self, block: &TriBlock, ray: &TraceRay, t_out: &mut [f32; LANES]) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: `Avx2` is only used in functions that run on CPUs with AVX2; `t_out` is four
+        // floats (unaligned store).
+        unsafe {
+            let (t, valid) = block_avx2(block, ray);
+            let hit = _mm_and_ps(
+                _mm_cmpgt_ps(t, _mm_setzero_ps()),
+                _mm_cmplt_ps(t, _mm_set1_ps(ray.tmax)),
+            );
+            _mm_storeu_ps(t_out.as_mut_ptr(), t);
+            valid & _mm_movemask_ps(hit) as u32
+        }
+    }
+}
+
+/// `obvhs`'s `Triangle::intersect` for the four lanes of `block`, up to its range check: the
+/// mask of lanes whose barycentrics are all non-negative (negative zero counts as negative, as
+/// in `obvhs`) with a non-zero reciprocal determinant, and every lane's `t` (compared with the
+/// bounds by the caller; NaN for unused lanes, which no comparison accepts).
+#[inline(always)]
+fn block_portable(block: &TriBlock, ray: &TraceRay, t_out: &mut [f32; LANES]) -> u32 {
+    let v = &block.v;
+    let (o, d) = (ray.origin, ray.direction);
+    let mut valid = 0;
+    for lane in 0..LANES {
+        let c = [v[0][lane] - o.x, v[1][lane] - o.y, v[2][lane] - o.z];
+        // r = d x c, in glam's order of operations.
+        let r = [
+            d.y * c[2] - d.z * c[1],
+            d.z * c[0] - d.x * c[2],
+            d.x * c[1] - d.y * c[0],
+        ];
+        let dot = |a: [f32; 3], k: usize| {
+            a[0] * v[k][lane] + a[1] * v[k + 1][lane] + a[2] * v[k + 2][lane]
+        };
+        let inv_det = 1.0 / dot([d.x, d.y, d.z], 9);
+        let u = dot(r, 6) * inv_det;
+        let w_v = dot(r, 3) * inv_det;
+        let w = 1.0 - u - w_v;
+        let signs = u.to_bits() | w_v.to_bits() | w.to_bits();
+        valid |= u32::from(inv_det != 0.0 && signs & 0x8000_0000 == 0) << lane;
+        t_out[lane] = dot(c, 9) * inv_det;
+    }
+    valid
+}
+
+/// [`block_portable`] in SSE registers (VEX-encoded): the same operations in the same order per
+/// lane, so the same bits. Returns `t` and the valid mask.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,sse4.1,sse4.2,bmi1,bmi2,lzcnt,popcnt")]
+#[inline]
+unsafe fn block_avx2(block: &TriBlock, ray: &TraceRay) -> (std::arch::x86_64::__m128, u32) {
+    use std::arch::x86_64::*;
+    let v = &block.v;
+    // SAFETY: `TriBlock` is 64-byte aligned and each of its arrays 16 bytes long, so every
+    // array is 16-byte aligned.
+    let ld = |k: usize| unsafe { _mm_load_ps(v[k].as_ptr()) };
+    let (o, d) = (ray.origin, ray.direction);
+    let (dx, dy, dz) = (_mm_set1_ps(d.x), _mm_set1_ps(d.y), _mm_set1_ps(d.z));
+    let cx = _mm_sub_ps(ld(0), _mm_set1_ps(o.x));
+    let cy = _mm_sub_ps(ld(1), _mm_set1_ps(o.y));
+    let cz = _mm_sub_ps(ld(2), _mm_set1_ps(o.z));
+    let rx = _mm_sub_ps(_mm_mul_ps(dy, cz), _mm_mul_ps(dz, cy));
+    let ry = _mm_sub_ps(_mm_mul_ps(dz, cx), _mm_mul_ps(dx, cz));
+    let rz = _mm_sub_ps(_mm_mul_ps(dx, cy), _mm_mul_ps(dy, cx));
+    let dot = |x: __m128, y: __m128, z: __m128, k: usize| {
+        _mm_add_ps(
+            _mm_add_ps(_mm_mul_ps(x, ld(k)), _mm_mul_ps(y, ld(k + 1))),
+            _mm_mul_ps(z, ld(k + 2)),
+        )
+    };
+    let inv_det = _mm_div_ps(_mm_set1_ps(1.0), dot(dx, dy, dz, 9));
+    let u = _mm_mul_ps(dot(rx, ry, rz, 6), inv_det);
+    let w_v = _mm_mul_ps(dot(rx, ry, rz, 3), inv_det);
+    let w = _mm_sub_ps(_mm_sub_ps(_mm_set1_ps(1.0), u), w_v);
+    let negative = _mm_movemask_ps(_mm_or_ps(_mm_or_ps(u, w_v), w)) as u32;
+    let nonzero = _mm_movemask_ps(_mm_cmpneq_ps(inv_det, _mm_setzero_ps())) as u32;
+    let t = _mm_mul_ps(dot(cx, cy, cz, 9), inv_det);
+    (t, nonzero & !negative)
 }
 
 /// The portable node test: [`node_hits_avx2`]'s arithmetic one lane at a time.
@@ -823,9 +1200,11 @@ mod tests {
         assert!(one.is_occluded(&through, f32::INFINITY));
     }
 
-    /// The precomputed triangle test is `obvhs`'s, bit for bit.
+    /// The block tests are `obvhs`'s triangle test per lane, bit for bit, portable and AVX2
+    /// alike: the same distances and the same accepted lanes for closest and any hits, with
+    /// unused (NaN) lanes never accepted.
     #[test]
-    fn precomputed_triangle_test_is_obvhs_bit_for_bit() {
+    fn block_tests_are_obvhs_per_lane_bit_for_bit() {
         let mut rng = crate::rng::SampleRng::new(3, 0, 0);
         let mut p = || {
             Vec3::new(
@@ -835,25 +1214,56 @@ mod tests {
             )
         };
         let mut hits = 0;
-        for _ in 0..20_000 {
-            let corners = [p(), p(), p()];
-            // Aimed near the triangle, so that about half the rays hit it.
+        for round in 0..5_000 {
+            // Up to four triangles around one aim point, so that about half the lanes are hit;
+            // every fourth block is partly unused.
+            let used = if round % 4 == 0 { 1 + round / 4 % 3 } else { 4 };
+            let aim = p();
+            let corners: Vec<[Vec3; 3]> = (0..used)
+                .map(|_| [aim + p() * 0.6, aim + p() * 0.6, aim + p() * 0.6])
+                .collect();
+            let mut block = TriBlock::EMPTY;
+            for (lane, c) in corners.iter().enumerate() {
+                let tri = Triangle {
+                    v0: c[0].into(),
+                    v1: c[1].into(),
+                    v2: c[2].into(),
+                };
+                block.set(lane, &tri);
+            }
             let o = p() * 3.0;
-            let aim = (corners[0] + corners[1] + corners[2]) / 3.0 + p() * 0.3;
-            let ray = Ray::new(o, (aim - o).normalize());
-            let tri = Triangle {
-                v0: corners[0].into(),
-                v1: corners[1].into(),
-                v2: corners[2].into(),
-            };
-            for t_max in [f32::INFINITY, 2.0] {
-                let expected = obvhs_t(corners, &ray, t_max);
-                let got = PreTriangle::new(&tri).intersect(&TraceRay::new(&ray, t_max));
-                assert_eq!(expected.to_bits(), got.to_bits());
-                hits += usize::from(got.is_finite());
+            let ray = Ray::new(o, (aim + p() * 0.2 - o).normalize());
+            for t_max in [f32::INFINITY, 2.0, 0.5] {
+                let tr = TraceRay::new(&ray, t_max);
+                let mut closest = 0;
+                let mut occluded = false;
+                for (lane, &c) in corners.iter().enumerate() {
+                    let t = obvhs_t(c, &ray, t_max);
+                    closest |= u32::from(t > 0.0 && t < t_max) << lane;
+                    occluded |= t > 0.0 && t <= t_max && t.is_finite();
+                }
+                let mut t = [0.0; LANES];
+                assert_eq!(Portable.block_closest(&block, &tr, &mut t), closest);
+                for lane in 0..used {
+                    if closest & (1 << lane) != 0 {
+                        let expected = obvhs_t(corners[lane], &ray, t_max);
+                        assert_eq!(t[lane].to_bits(), expected.to_bits());
+                    }
+                }
+                assert_eq!(Portable.block_occludes(&block, &tr), occluded);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let mut t_avx2 = [0.0; LANES];
+                    assert_eq!(Avx2.block_closest(&block, &tr, &mut t_avx2), closest);
+                    for lane in 0..LANES {
+                        assert_eq!(t_avx2[lane].to_bits(), t[lane].to_bits(), "lane {lane}");
+                    }
+                    assert_eq!(Avx2.block_occludes(&block, &tr), occluded);
+                }
+                hits += closest.count_ones();
             }
         }
-        assert!(hits > 2000, "{hits}");
+        assert!(hits > 3000, "{hits}");
     }
 
     #[test]
@@ -1020,20 +1430,34 @@ mod tests {
         assert!(hits > 200 && lanes > 300, "{hits} {lanes}");
     }
 
-    /// The tree keeps `obvhs`'s leaves: every triangle is in exactly one leaf, and every child
-    /// box holds its subtree's triangles.
+    /// The collapsed tree holds every triangle exactly once, in leaves of one to
+    /// [`MAX_LEAF`] triangles (unused lanes NaN and unmapped), with every child box holding its
+    /// subtree's triangles, inner children of a node stored next to each other, and the
+    /// recorded depth that of the tree. On a mesh of small and long thin triangles, so that
+    /// leaves of several sizes occur.
     #[test]
-    fn conversion_covers_every_triangle_once_inside_its_boxes() {
+    fn collapse_covers_every_triangle_once_inside_its_boxes() {
         let mut tris = grid(9);
         tris.extend(
             grid(5)
                 .into_iter()
                 .map(|t| t.map(|p| Vec3::new(p.x, p.z, 2.0))),
         );
+        tris.extend(soup(300, 13));
         let bvh = TriangleBvh::build(&tris);
-        let mut seen = vec![0u32; bvh.len()];
-        fn walk(bvh: &TriangleBvh, node: usize, lo: Vec3A, hi: Vec3A, seen: &mut [u32]) {
+        let mut seen = vec![0u32; tris.len()];
+        let mut leaf_sizes = [0usize; MAX_LEAF + 1];
+        fn walk(
+            bvh: &TriangleBvh,
+            node: usize,
+            lo: Vec3A,
+            hi: Vec3A,
+            seen: &mut [u32],
+            sizes: &mut [usize],
+        ) -> usize {
             let n = &bvh.nodes[node];
+            let mut depth = 1;
+            let mut inner = Vec::new();
             for slot in 0..8 {
                 let l = Vec3A::new(n.planes[0][slot], n.planes[2][slot], n.planes[4][slot]);
                 let h = Vec3A::new(n.planes[1][slot], n.planes[3][slot], n.planes[5][slot]);
@@ -1046,25 +1470,108 @@ mod tests {
                 );
                 let c = n.child[slot];
                 if c & LEAF == 0 {
-                    walk(bvh, c as usize, l, h, seen);
+                    inner.push(c);
+                    depth = depth.max(1 + walk(bvh, c as usize, l, h, seen, sizes));
                 } else {
-                    let first = (c & !LEAF) >> 2;
-                    for i in first..first + (c & 3) {
-                        let t = &bvh.tris[i as usize];
-                        let (v0, v1, v2) = (t.v0, t.v0 - t.e1, t.v0 + t.e2);
-                        for v in [v0, v1, v2] {
-                            assert!(v.cmpge(l).all() && v.cmple(h).all());
+                    let first = ((c & !LEAF) >> 2) as usize;
+                    let mut count = 0;
+                    for b in first..=first + (c & 3) as usize {
+                        let block = &bvh.blocks[b];
+                        for lane in 0..LANES {
+                            let input = bvh.input_index[b * LANES + lane];
+                            if input == u32::MAX {
+                                assert!(block.v.iter().all(|q| q[lane].is_nan()));
+                                continue;
+                            }
+                            count += 1;
+                            let v0 =
+                                Vec3A::new(block.v[0][lane], block.v[1][lane], block.v[2][lane]);
+                            let e1 =
+                                Vec3A::new(block.v[3][lane], block.v[4][lane], block.v[5][lane]);
+                            let e2 =
+                                Vec3A::new(block.v[6][lane], block.v[7][lane], block.v[8][lane]);
+                            for v in [v0, v0 - e1, v0 + e2] {
+                                assert!(v.cmpge(l).all() && v.cmple(h).all());
+                            }
+                            seen[input as usize] += 1;
                         }
-                        seen[i as usize] += 1;
                     }
+                    assert!((1..=MAX_LEAF).contains(&count), "{count}");
+                    // Only a leaf's last block may have unused lanes.
+                    assert!(count > LANES * (c & 3) as usize);
+                    sizes[count] += 1;
                 }
             }
+            for pair in inner.windows(2) {
+                assert_eq!(pair[1], pair[0] + 1, "inner children are consecutive");
+            }
+            depth
         }
         let inf = Vec3A::splat(f32::INFINITY);
-        walk(&bvh, 0, -inf, inf, &mut seen);
+        let depth = walk(&bvh, 0, -inf, inf, &mut seen, &mut leaf_sizes);
+        assert_eq!(bvh.stack_need, 7 * depth + 1);
         assert!(seen.iter().all(|&s| s == 1));
-        let mut mapped = bvh.input_index.clone();
-        mapped.sort_unstable();
-        assert!(mapped.iter().enumerate().all(|(i, &m)| m == i as u32));
+        assert_eq!(bvh.len(), tris.len());
+        let sizes = leaf_sizes.iter().filter(|&&n| n > 0).count();
+        assert!(sizes >= 3, "leaf sizes {leaf_sizes:?}");
+    }
+
+    /// A soup of `n` random triangles in the cube [0, 4]^3, a third of them long and thin.
+    fn soup(n: usize, seed: u64) -> Vec<[Vec3; 3]> {
+        let mut rng = crate::rng::SampleRng::new(seed, 0, 0);
+        let mut p = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+        (0..n)
+            .map(|i| {
+                let a = p() * 4.0;
+                if i % 3 == 0 {
+                    let along = (p() - 0.5).normalize() * 3.0;
+                    [a, a + along, a + along * 0.5 + (p() - 0.5) * 0.02]
+                } else {
+                    [a, a + (p() - 0.5) * 0.4, a + (p() - 0.5) * 0.4]
+                }
+            })
+            .collect()
+    }
+
+    /// The collapsed tree of a triangle soup (overlapping, long thin and small triangles, so
+    /// leaves of every size and crowded boxes) answers every query as brute force does, and the
+    /// batch query as one query per ray.
+    #[test]
+    fn soup_queries_match_brute_force() {
+        for (n, seed) in [(1, 1), (5, 2), (9, 3), (40, 4), (700, 5)] {
+            let tris = soup(n, seed);
+            let bvh = TriangleBvh::build(&tris);
+            let mut rng = crate::rng::SampleRng::new(seed, 1, 0);
+            let mut p = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            let mut rays = Vec::new();
+            for i in 0..600 {
+                let o = p() * 6.0 - 1.0;
+                // Half the rays aimed near a triangle's centroid, half anywhere in the cube.
+                let [a, b, c] = tris[i % n];
+                let aim = if i % 2 == 0 {
+                    (a + b + c) / 3.0 + (p() - 0.5) * 0.1
+                } else {
+                    p() * 4.0
+                };
+                rays.push(Ray::new(o, (aim - o).normalize()));
+            }
+            let mut hits = 0;
+            for t_max in [f32::INFINITY, 3.0, 0.7] {
+                for ray in &rays {
+                    hits += usize::from(check(&bvh, &tris, ray, t_max));
+                }
+                let mut batch: Vec<bool> = (0..rays.len()).map(|i| i % 7 == 0).collect();
+                bvh.occluded_batch(&rays, t_max, &mut batch);
+                for (i, ray) in rays.iter().enumerate() {
+                    assert_eq!(batch[i], i % 7 == 0 || bvh.is_occluded(ray, t_max));
+                }
+                let mut portable = vec![false; rays.len()];
+                bvh.occluded_batch_with(&rays, t_max, &mut portable, &Portable);
+                for (i, ray) in rays.iter().enumerate() {
+                    assert_eq!(portable[i], bvh.is_occluded(ray, t_max));
+                }
+            }
+            assert!(hits > 20, "{n} triangles: {hits} hits");
+        }
     }
 }

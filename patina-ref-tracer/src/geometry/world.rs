@@ -180,6 +180,27 @@ impl World {
             || self.bvh.is_occluded(ray, t_max)
     }
 
+    /// [`World::is_occluded`] for each of `rays` up to `t_max`, into `occluded` (one entry per
+    /// ray; its contents on entry are ignored): the same answers as one call per ray, with the
+    /// triangle queries in one batch ([`TriangleBvh::occluded_batch`]).
+    ///
+    /// # Panics
+    /// If `occluded` and `rays` differ in length.
+    pub fn occluded_batch(&self, rays: &[Ray], t_max: f32, occluded: &mut [bool]) {
+        assert_eq!(rays.len(), occluded.len(), "one flag per ray");
+        for (ray, flag) in rays.iter().zip(occluded.iter_mut()) {
+            *flag = self
+                .spheres
+                .iter()
+                .any(|(_, s)| s.intersect(ray, 0.0, t_max).is_some())
+                || self
+                    .planes
+                    .iter()
+                    .any(|(_, p, _)| p.intersect(ray, 0.0, t_max).is_some());
+        }
+        self.bvh.occluded_batch(rays, t_max, occluded);
+    }
+
     /// The surface point of triangle `triangle` of mesh `object` at barycentric `(b1, b2)`:
     /// position, unit geometric normal, unit shading normal and UV (zero if the mesh has none).
     #[must_use]
