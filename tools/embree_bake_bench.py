@@ -139,6 +139,10 @@ def main():
               f"{info['rays_per_texel']} rays/texel, t_max {info['max_distance']}")
         bare = n / (info["bare_cpu_s"] * scale) * 1e-6
         print(f"  patina TriangleBvh::is_occluded, 1 thread: {bare:.2f} M rays/CPU-s")
+        if "bare_batch_cpu_s" in info:
+            batch = n / (info["bare_batch_cpu_s"] * scale) * 1e-6
+            print(f"  patina TriangleBvh::occluded_batch (64 rays per call), 1 thread: "
+                  f"{batch:.2f} M rays/CPU-s")
         bakes = []
         for b in info["bakes"]:
             rate = n / (b["cpu_s"] * scale) * 1e-6

@@ -9,6 +9,8 @@
 //!    directions and order as the bake);
 //! 2. traces them on one thread through [`TriangleBvh::is_occluded`] (the BVH the bake's world
 //!    builds over the same triangles), timing the calling thread's CPU time: "bare" rays/CPU-s;
+//!    The same rays also go through [`TriangleBvh::occluded_batch`] in batches of 64 (one
+//!    texel's rays, as the bake passes them): "bare batch" rays/CPU-s; the answers must agree.
 //! 3. runs the whole bake ([`bake_texture`]: rasterising, per-texel sampling, rays, dilation) on
 //!    a rayon pool of each `--threads` count (default `1`; e.g. `1,2`), timing the process CPU
 //!    time and the wall clock: "bake" rays/CPU-s and rays/s. The maps must be bit-identical
@@ -268,6 +270,25 @@ fn run_mesh(args: &Args, path: &Path) -> Result<(), Box<dyn std::error::Error>> 
         bare_wall = bare_wall.min(wall);
         occluded = flags;
     }
+    // The same rays in batches of 64 (one texel's rays, as the bake passes them) through
+    // `TriangleBvh::occluded_batch`: the same answers, without the per-call set-up.
+    let (mut batch_cpu, mut batch_flags) = (f64::INFINITY, vec![false; rays.len()]);
+    for _ in 0..args.repeat {
+        batch_flags.fill(false);
+        let ((), cpu, _) = timed_here(|| {
+            for (chunk, flags) in rays.chunks(64).zip(batch_flags.chunks_mut(64)) {
+                bvh.occluded_batch(chunk, options.max_distance, flags);
+            }
+        });
+        batch_cpu = batch_cpu.min(cpu);
+    }
+    if batch_flags
+        .iter()
+        .zip(&occluded)
+        .any(|(&b, &o)| u8::from(b) != o)
+    {
+        return Err("the batch query disagrees with the per-ray query".into());
+    }
     let n_occluded = occluded.iter().filter(|&&o| o == 1).count();
     println!(
         "{name}: {} triangles, {}x{} texels, {} chart texels, {} rays ({:.1}% occluded)",
@@ -283,6 +304,11 @@ fn run_mesh(args: &Args, path: &Path) -> Result<(), Box<dyn std::error::Error>> 
         bare_cpu,
         rays.len() as f64 / bare_cpu * 1e-6,
         rays.len() as f64 / bare_wall * 1e-6
+    );
+    println!(
+        "  bare TriangleBvh::occluded_batch (64 rays per call), 1 thread: {:.3} CPU-s, {:.2} M rays/CPU-s",
+        batch_cpu,
+        rays.len() as f64 / batch_cpu * 1e-6
     );
 
     // The whole bake on each thread count; the maps must not depend on it.
@@ -360,7 +386,8 @@ fn run_mesh(args: &Args, path: &Path) -> Result<(), Box<dyn std::error::Error>> 
         let json = format!(
             "{{\"mesh\": \"{}\", \"triangles\": {}, \"size\": {}, \"rays_per_texel\": {}, \
              \"max_distance\": {}, \"chart_texels\": {}, \"rays\": {}, \"occluded\": {}, \
-             \"bare_cpu_s\": {bare_cpu}, \"bare_wall_s\": {bare_wall}, \"bakes\": [{}]}}\n",
+             \"bare_cpu_s\": {bare_cpu}, \"bare_wall_s\": {bare_wall}, \
+             \"bare_batch_cpu_s\": {batch_cpu}, \"bakes\": [{}]}}\n",
             path.display()
                 .to_string()
                 .replace('\\', "/")

@@ -57,12 +57,22 @@ pub fn exposure_at(
 }
 
 /// Scratch space of [`exposure_at_inline`]: one batch of rays and their answers, kept by the
-/// caller so that a row of texels reuses one allocation.
-#[derive(Debug, Default)]
+/// caller so that a row of texels reuses it.
+#[derive(Debug)]
 pub(crate) struct ExposureScratch {
-    rays: Vec<Ray>,
-    cos: Vec<f32>,
-    occluded: Vec<bool>,
+    rays: [Ray; BATCH],
+    cos: [f32; BATCH],
+    occluded: [bool; BATCH],
+}
+
+impl Default for ExposureScratch {
+    fn default() -> Self {
+        ExposureScratch {
+            rays: [Ray::new(Vec3::ZERO, Vec3::Z); BATCH],
+            cos: [0.0; BATCH],
+            occluded: [false; BATCH],
+        }
+    }
 }
 
 /// Rays traced per batch: the sampling code and the traversal each run in a tight loop of
@@ -70,7 +80,7 @@ pub(crate) struct ExposureScratch {
 const BATCH: usize = 64;
 
 /// [`exposure_at`], always inlined: the texture bake's AVX2 texel loop compiles it with the
-/// wider instruction set. `scratch` may hold anything (it is cleared before use).
+/// wider instruction set. `scratch` may hold anything.
 #[inline(always)]
 pub(crate) fn exposure_at_inline(
     world: &World,
@@ -90,7 +100,7 @@ pub(crate) fn exposure_at_inline(
         cos,
         occluded,
     } = scratch;
-    let mut trace = |rays: &[Ray], cos: &[f32], occluded: &mut Vec<bool>| {
+    let mut trace = |rays: &[Ray], cos: &[f32], occluded: &mut [bool]| {
         if options.accessibility {
             for (ray, &cos) in rays.iter().zip(cos) {
                 match world.intersect(ray, options.max_distance) {
@@ -101,23 +111,22 @@ pub(crate) fn exposure_at_inline(
                 }
             }
         } else {
-            occluded.resize(rays.len(), false);
+            let occluded = &mut occluded[..rays.len()];
             world.occluded_batch(rays, options.max_distance, occluded);
             open += occluded.iter().filter(|&&o| !o).count() as u32;
         }
     };
-    rays.clear();
-    cos.clear();
+    let mut len = 0;
     for_each_exposure_ray(position, ng, ns, options, item, |ray, c| {
-        rays.push(ray);
-        cos.push(c);
-        if rays.len() == BATCH {
+        rays[len] = ray;
+        cos[len] = c;
+        len += 1;
+        if len == BATCH {
             trace(rays, cos, occluded);
-            rays.clear();
-            cos.clear();
+            len = 0;
         }
     });
-    trace(rays, cos, occluded);
+    trace(&rays[..len], &cos[..len], occluded);
     ExposureSample {
         exposure: open as f32 / n_rays as f32,
         accessibility: if options.accessibility {

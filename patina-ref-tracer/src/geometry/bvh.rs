@@ -53,9 +53,14 @@
 //!
 //! Counted with callgrind on the texture-space bake's occlusion rays on the statue (128x128
 //! texels, 64 rays each), per ray: 6.3 node tests and 2.05 block tests (the three-triangle
-//! leaves of `obvhs`'s compressed tree took 6.7 node tests and 3.6 scalar triangle tests). The
-//! instruction count is about the same as with scalar triangle tests (the block test is the
-//! longer one), but without a data-dependent branch per triangle the rays run about 15% faster.
+//! leaves of `obvhs`'s compressed tree, which this collapse replaces, took 6.7 node tests and
+//! 3.6 scalar triangle tests), 566 instructions per ray in [`TriangleBvh::occluded_batch`]
+//! against 579 per ray before. The block test is the longer one in instructions, but without
+//! a data-dependent branch per triangle the same rays run about 15% faster per CPU-second; in
+//! the render profile the closest-hit queries take 6% more instructions and the render is no
+//! slower. Neither the leaf size (four or eight lanes per block, leaves of up to 4, 8 or 16
+//! triangles), nor [`BLOCK_COST`] between 0.7 and 3, nor a wider PLOC search changed the
+//! instructions per bake ray by more than 1%.
 
 use std::mem::MaybeUninit;
 
@@ -917,6 +922,9 @@ impl Kernels for Avx2 {
         // SAFETY: `Avx2` is only used in functions that run on CPUs with AVX2.
         unsafe {
             let (t, valid) = block_avx2(block, ray);
+            if valid == 0 {
+                return false;
+            }
             let hit = _mm_and_ps(
                 _mm_cmpgt_ps(t, _mm_setzero_ps()),
                 _mm_cmple_ps(t, _mm_set1_ps(ray.any_bound)),
@@ -932,6 +940,9 @@ impl Kernels for Avx2 {
         // floats (unaligned store).
         unsafe {
             let (t, valid) = block_avx2(block, ray);
+            if valid == 0 {
+                return 0;
+            }
             let hit = _mm_and_ps(
                 _mm_cmpgt_ps(t, _mm_setzero_ps()),
                 _mm_cmplt_ps(t, _mm_set1_ps(ray.tmax)),
@@ -974,7 +985,8 @@ fn block_portable(block: &TriBlock, ray: &TraceRay, t_out: &mut [f32; LANES]) ->
 }
 
 /// [`block_portable`] in SSE registers (VEX-encoded): the same operations in the same order per
-/// lane, so the same bits. Returns `t` and the valid mask.
+/// lane, so the same bits. Returns `t` and the valid mask (`t` is not computed, and left zero,
+/// when no lane is valid: the callers then return at once).
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -1007,8 +1019,13 @@ unsafe fn block_avx2(block: &TriBlock, ray: &TraceRay) -> (std::arch::x86_64::__
     let w = _mm_sub_ps(_mm_sub_ps(_mm_set1_ps(1.0), u), w_v);
     let negative = _mm_movemask_ps(_mm_or_ps(_mm_or_ps(u, w_v), w)) as u32;
     let nonzero = _mm_movemask_ps(_mm_cmpneq_ps(inv_det, _mm_setzero_ps())) as u32;
+    let valid = nonzero & !negative;
+    // Most blocks a ray reaches have no lane inside its triangle: skip the distances then.
+    if valid == 0 {
+        return (_mm_setzero_ps(), 0);
+    }
     let t = _mm_mul_ps(dot(cx, cy, cz, 9), inv_det);
-    (t, nonzero & !negative)
+    (t, valid)
 }
 
 /// The portable node test: [`node_hits_avx2`]'s arithmetic one lane at a time.
@@ -1256,7 +1273,9 @@ mod tests {
                     let mut t_avx2 = [0.0; LANES];
                     assert_eq!(Avx2.block_closest(&block, &tr, &mut t_avx2), closest);
                     for lane in 0..LANES {
-                        assert_eq!(t_avx2[lane].to_bits(), t[lane].to_bits(), "lane {lane}");
+                        if closest & (1 << lane) != 0 {
+                            assert_eq!(t_avx2[lane].to_bits(), t[lane].to_bits(), "lane {lane}");
+                        }
                     }
                     assert_eq!(Avx2.block_occludes(&block, &tr), occluded);
                 }

@@ -188,15 +188,19 @@ impl World {
     /// If `occluded` and `rays` differ in length.
     pub fn occluded_batch(&self, rays: &[Ray], t_max: f32, occluded: &mut [bool]) {
         assert_eq!(rays.len(), occluded.len(), "one flag per ray");
-        for (ray, flag) in rays.iter().zip(occluded.iter_mut()) {
-            *flag = self
-                .spheres
-                .iter()
-                .any(|(_, s)| s.intersect(ray, 0.0, t_max).is_some())
-                || self
-                    .planes
+        if self.spheres.is_empty() && self.planes.is_empty() {
+            occluded.fill(false);
+        } else {
+            for (ray, flag) in rays.iter().zip(occluded.iter_mut()) {
+                *flag = self
+                    .spheres
                     .iter()
-                    .any(|(_, p, _)| p.intersect(ray, 0.0, t_max).is_some());
+                    .any(|(_, s)| s.intersect(ray, 0.0, t_max).is_some())
+                    || self
+                        .planes
+                        .iter()
+                        .any(|(_, p, _)| p.intersect(ray, 0.0, t_max).is_some());
+            }
         }
         self.bvh.occluded_batch(rays, t_max, occluded);
     }
