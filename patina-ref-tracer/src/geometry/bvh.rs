@@ -8,9 +8,9 @@
 //! Traversal on GPUs Through Compressed Wide BVHs", HPG 2017, section 4.2; `obvhs` uses it for its
 //! compressed BVH8): for every binary node and every `i` in 1..8, the surface-area cost of turning
 //! its subtree into at most `i` subtrees, each an inner node or a leaf, then the cheapest choice
-//! from the root down. The costs are this traversal's ([`NODE_COST`] per eight-wide node test,
-//! [`BLOCK_COST`] per four-triangle block test, both per unit of box area), so leaves hold up to
-//! [`MAX_LEAF`] triangles where that is cheaper than more nodes; `obvhs`'s own compressed-BVH
+//! from the root down. The costs are this traversal's (`NODE_COST` per eight-wide node test,
+//! `BLOCK_COST` per four-triangle block test, both per unit of box area), so leaves hold up to
+//! `MAX_LEAF` triangles where that is cheaper than more nodes; `obvhs`'s own compressed-BVH
 //! converter caps leaves at three triangles, the limit of its node format. Each node's inner
 //! children are stored next to each other. The build runs on one thread so that the tree (and
 //! with it the choice between exactly tied hits) is the same on every machine and thread count.
@@ -59,7 +59,7 @@
 //! a data-dependent branch per triangle the same rays run about 15% faster per CPU-second; in
 //! the render profile the closest-hit queries take 6% more instructions and the render is no
 //! slower. Neither the leaf size (four or eight lanes per block, leaves of up to 4, 8 or 16
-//! triangles), nor [`BLOCK_COST`] between 0.7 and 3, nor a wider PLOC search changed the
+//! triangles), nor `BLOCK_COST` between 0.7 and 3, nor a wider PLOC search changed the
 //! instructions per bake ray by more than 1%.
 
 use std::mem::MaybeUninit;
