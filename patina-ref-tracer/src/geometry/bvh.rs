@@ -21,7 +21,10 @@
 //! a leaf (its first block and block count). This is the node format of Embree's BVH8 and of
 //! Wald, Benthin and Boulos, "Getting Rid of Packets" (RT 2008): a ray is tested against all
 //! eight boxes with one vector load per plane array, one subtract and one multiply per array,
-//! three min/max per side and one compare, with nothing to decode. 224 bytes per node.
+//! three min/max per side and one compare, with nothing to decode. 224 bytes per node; with
+//! the blocks (62% of their lanes used on the statue: leaves of 2.5 triangles on average) and the
+//! lane index table about 100 bytes per triangle (the compressed-leaf layout this replaces took
+//! about 90).
 //!
 //! The boxes are the exact boxes of their triangles, grown by a margin of about 2^-19 of the
 //! mesh's largest coordinate (see `box_margin`), so that rounding in the box and triangle tests
@@ -95,6 +98,8 @@ pub struct TriangleBvh {
     input_index: Vec<u32>,
     /// Stack entries a traversal can need at most (7 per level below the root, plus one).
     stack_need: usize,
+    /// Number of triangles.
+    triangles: usize,
 }
 
 /// One node: eight child boxes as plane arrays and eight child references.
@@ -249,6 +254,7 @@ impl TriangleBvh {
                 blocks: Vec::new(),
                 input_index: Vec::new(),
                 stack_need: 1,
+                triangles: 0,
             };
         }
         // The parameters of `obvhs`'s `medium_build` preset (without its debug-build
@@ -275,11 +281,16 @@ impl TriangleBvh {
             leaf: Vec::with_capacity(MAX_LEAF),
         };
         let depth = out.root();
+        // The block count is not known ahead: give back what the growing vectors reserved.
+        out.nodes.shrink_to_fit();
+        out.blocks.shrink_to_fit();
+        out.input_index.shrink_to_fit();
         TriangleBvh {
             nodes: out.nodes,
             blocks: out.blocks,
             input_index: out.input_index,
             stack_need: 7 * depth + 1,
+            triangles: input.len(),
         }
     }
 
@@ -287,7 +298,7 @@ impl TriangleBvh {
     #[inline]
     #[must_use]
     pub fn len(&self) -> usize {
-        self.input_index.iter().filter(|&&i| i != u32::MAX).count()
+        self.triangles
     }
 
     /// Whether there are no triangles.
