@@ -74,8 +74,8 @@ pub(super) struct Escape<'a, S> {
 
 /// The BSDF at one shading point. See the [module documentation](super).
 ///
-/// The lobe and escape arrays are filled from the front by [`Self::push`] and
-/// [`Self::push_escape`] and read only up to their counts, so the rest is left uninitialised:
+/// The lobe and escape arrays are filled from the front by `push` and
+/// `push_escape` and read only up to their counts, so the rest is left uninitialised:
 /// `at()` builds one of these per shading point, and filling ~600 bytes of placeholders cost
 /// it ~80 instructions.
 pub struct LayeredBsdf<'a, S> {
