@@ -535,12 +535,13 @@ impl ThicknessGrid {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use patina_core::bsdf::{SpecularCoupling, Substrate};
     use patina_core::materials;
 
-    fn statue_model() -> LayeredMaterial<Vec3> {
+    /// Copper under cuprite and brochantite, Physical coupling: the statue's stack.
+    pub(crate) fn statue_model() -> LayeredMaterial<Vec3> {
         LayeredMaterial::new(
             materials::copper().substrate(),
             &[

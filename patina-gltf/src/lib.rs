@@ -332,22 +332,12 @@ impl FittedTextures {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use patina_core::bsdf::SpecularCoupling;
-    use patina_core::materials;
 
     /// Texels that share thicknesses are fitted once: the result must be exactly what fitting
     /// each covered texel on its own gives, uncovered texels excepted.
     #[test]
     fn fitting_distinct_thicknesses_once_gives_every_texels_own_fit() {
-        let model = LayeredMaterial::new(
-            materials::copper().substrate(),
-            &[
-                materials::cuprite().layer(),
-                materials::brochantite().layer(),
-            ],
-            SpecularCoupling::Physical,
-        )
-        .unwrap();
+        let model = crate::fit::tests::statue_model();
         let (w, h) = (7, 5);
         // Few distinct values, repeated, with zeros and a negative zero among them.
         let values = [[0.0, 0.0], [0.4, 0.0], [0.4, 6.0], [-0.0, 0.0], [1.1, 25.0]];
