@@ -205,7 +205,7 @@ impl EnvironmentMap {
             )
         }) {
             return Err(io(format!(
-                "{} compression is not supported for environment maps (its colours decode \
+                "{} is not supported for environment maps (its colours decode \
                  wrongly); re-save the file with ZIP or PIZ compression",
                 h.compression
             )));
@@ -601,13 +601,26 @@ mod tests {
             let map = EnvironmentMap::load_exr(&dir.join(format!("{name}.exr")), 1.0, 0.0).unwrap();
             assert_eq!((map.width(), map.height()), (1024, 512), "{name}");
         }
-        // The upstream city map as Blender ships it is DWAB-compressed.
-        let upstream =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/hdri/city.exr");
-        if upstream.is_file() {
-            let e = EnvironmentMap::load_exr(&upstream, 1.0, 0.0).unwrap_err();
-            assert!(e.to_string().contains("compression"), "{e}");
-        }
+        // Blender ships `city.exr` DWAB-compressed. A DWA file made here: the bundled PIZ map
+        // with its header's compression byte set to DWAA (8 in the OpenEXR file layout; PIZ and
+        // DWAA both store 32 scan lines per chunk, so the offset table still fits).
+        let mut bytes = std::fs::read(dir.join("city.exr")).unwrap();
+        let key = b"compression\0compression\0\x01\0\0\0";
+        let at = bytes
+            .windows(key.len())
+            .position(|w| w == key)
+            .expect("a compression attribute")
+            + key.len();
+        assert_eq!(bytes[at], 4, "the bundled map is PIZ-compressed");
+        bytes[at] = 8;
+        let dwa = std::env::temp_dir().join(format!("patina-dwa-{}.exr", std::process::id()));
+        std::fs::write(&dwa, &bytes).unwrap();
+        let e = EnvironmentMap::load_exr(&dwa, 1.0, 0.0).unwrap_err();
+        std::fs::remove_file(&dwa).ok();
+        assert!(
+            e.to_string().contains("dwaa compression is not supported"),
+            "{e}"
+        );
     }
 
     #[test]
