@@ -39,15 +39,14 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
 
-use patina::patina_maps::Environment as MapsEnvironment;
 use patina::patina_ref_tracer::geometry::{Mesh, Transform};
-use patina::patina_ref_tracer::pipeline::{self, StageTiming};
-use patina::patina_ref_tracer::progress::StageBars;
 use patina::patina_ref_tracer::render::{EnvironmentMap, Light};
 use patina::patina_ref_tracer::scene::program::load_program_file;
 use patina::patina_ref_tracer::scene::{
     Coupling, Environment, Layer, LayeredMaterial, Material, Scene, Shape, Substrate, Thickness,
 };
+use patina_cli::pipeline::{self, StageTiming};
+use patina_cli::progress::StageBars;
 
 /// Everything the command line can change.
 struct Options {
@@ -201,9 +200,7 @@ fn build_scene(o: &Options) -> Result<Scene, String> {
 
     // Bind the statue's layers to the mineral sequence the environment and the program grow,
     // bottom first.
-    let start = aging
-        .environment
-        .map_or(&[][..], |e| pipeline::environment(e).layer_minerals());
+    let start = aging.environment.map_or(&[][..], |e| e.layer_minerals());
     let minerals: Vec<&str> = match &aging.program {
         Some(p) => p.minerals_after(start).iter().map(|m| m.name()).collect(),
         None => start.iter().map(|m| m.name()).collect(),
@@ -262,11 +259,11 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let env = match scene.aging.as_ref().and_then(|a| a.environment) {
-        Some(Environment::Urban) | None => MapsEnvironment::Urban,
-        Some(Environment::Marine) => MapsEnvironment::Marine,
-        Some(Environment::Rural) => MapsEnvironment::Rural,
-    };
+    let env = scene
+        .aging
+        .as_ref()
+        .and_then(|a| a.environment)
+        .unwrap_or(Environment::Urban);
     eprintln!(
         "aging a copper statue in {} air: {:?} years, {}x{} px, {} spp",
         env.name(),

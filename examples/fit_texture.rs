@@ -14,12 +14,12 @@
 
 use std::path::PathBuf;
 
+use patina_cli::sheet::Canvas;
 use patina_core::SpecularCoupling;
 use patina_fit::{FitJob, FitReport};
 use patina_maps::io::FalseColour;
 use patina_maps::rng::hash4;
 use patina_maps::Mineral;
-use patina_ref_tracer::render::sheet::Canvas;
 
 const SIZE: usize = 256;
 

@@ -31,11 +31,10 @@ use patina::patina_maps::growth::{interface_width, RandomDeposition, SteadyThick
 use patina::patina_maps::io::FalseColour;
 use patina::patina_maps::{GeomMaps, LayerMaps, Map};
 use patina::patina_ref_tracer::geometry::{Mesh, Plane, World, WorldBuilder};
-use patina::patina_ref_tracer::pipeline::{self, AgedMaps};
 use patina::patina_ref_tracer::render::{
     self, Film, LayerThickness, MapSpace, RenderInput, RenderSettings, SurfaceMaterial,
 };
-use patina::patina_ref_tracer::scene::BakedGeometry;
+use patina::patina_ref_tracer::scene::{AgedMaps, BakedGeometry};
 use patina::patina_ref_tracer::{Camera, Scene};
 
 /// Path lengths of every golden render (direct light plus two bounces).
@@ -61,13 +60,10 @@ fn load_small(name: &str, width: u32, height: u32, spp: u32) -> Scene {
 /// Renders `scene` with `aged` layers; no sample may be dropped (a finite, non-negative BSDF).
 fn render(scene: &Scene, world: &World, aged: &AgedMaps) -> (Film, Camera) {
     let camera = scene.camera.camera().unwrap();
-    let materials = pipeline::surface_materials(scene, &camera, aged).unwrap();
-    let settings = RenderSettings {
-        spp: scene.render.spp,
-        seed: scene.render.seed,
-    };
-    let (film, stats) =
-        pipeline::render_scene(scene, world, &camera, &materials, settings, &|_, _| {}).unwrap();
+    let materials = scene.surface_materials(&camera, aged).unwrap();
+    let (film, stats) = scene
+        .render_image(world, &camera, &materials, scene.render, &|_, _| {})
+        .unwrap();
     assert_eq!(stats.dropped_samples, 0, "{}", scene.path.display());
     (film, camera)
 }
@@ -274,7 +270,7 @@ fn statue_aging_steps() {
     aging.map_size = (128, 128);
     aging.exposure_rays = 16;
     let world = scene.build_world();
-    let (baked, _) = pipeline::bake_timed(&scene, &world, &|_, _| {}).unwrap();
+    let baked = scene.bake_geometry(&world, &|_, _| {}).unwrap();
     let statue = object_index(&scene, "statue");
     let camera = scene.camera.camera().unwrap();
     let pixels = interior_pixels(&world, &camera, statue);
@@ -282,9 +278,9 @@ fn statue_aging_steps() {
 
     let mut stats = Vec::new();
     for years in [0.0f32, 5.0, 50.0] {
-        let aged = pipeline::age(&scene, &baked, years).unwrap();
+        let aged = scene.age(&baked, years).unwrap();
         let (film, _) = render(&scene, &world, &aged);
-        let name = format!("statue_{}y", pipeline::years_label(years));
+        let name = format!("statue_{years}y");
         assert_golden(&name, 72, 96, &film.to_srgb8(1.0), RENDER_TOLERANCE);
         let mean = mean_of(&film, &pixels);
         let green = green_fraction(&film, &pixels);
@@ -335,7 +331,7 @@ fn statue_screen_maps() {
     let mut scene = load_small("statue_maps.toml", w, h, 16);
     scene.aging.as_mut().unwrap().exposure_rays = 16;
     let world = scene.build_world();
-    let (baked, _) = pipeline::bake_timed(&scene, &world, &|_, _| {}).unwrap();
+    let baked = scene.bake_geometry(&world, &|_, _| {}).unwrap();
     let BakedGeometry::Screen(geom) = &baked else {
         panic!("statue_maps.toml must bake in screen space");
     };
@@ -392,7 +388,7 @@ fn statue_screen_maps() {
         "exposure of the top band {head}, bottom band {foot}"
     );
 
-    let aged = pipeline::age(&scene, &baked, 20.0).unwrap();
+    let aged = scene.age(&baked, 20.0).unwrap();
     let (film, _) = render(&scene, &world, &aged);
     assert_golden(
         "statue_maps_20y",
@@ -578,10 +574,13 @@ fn growth_models_on_a_plate() {
         camera: &camera,
         lights: &lights,
         materials: &surfaces,
+    };
+    let settings = RenderSettings {
+        spp: 32,
         max_depth: MAX_DEPTH,
+        seed: 3,
         light_sampling: render::LightSampling::All,
     };
-    let settings = RenderSettings { spp: 32, seed: 3 };
     let (film, stats) = render::render(&input, settings, &|_, _| {}).unwrap();
     assert_eq!(stats.dropped_samples, 0);
     assert_golden("growth_plates", w, h, &film.to_srgb8(1.0), RENDER_TOLERANCE);

@@ -10,7 +10,7 @@ ground around them, the background) channel by channel.
 Run (not part of CI; needs Mitsuba 3 from PyPI, whose `scalar_rgb` variant needs no LLVM):
 
     python3 -m venv /tmp/mi && /tmp/mi/bin/pip install mitsuba numpy
-    cargo build --release -p patina-ref-tracer --bin patina
+    cargo build --release -p patina-cli --bin patina
     /tmp/mi/bin/python tools/mitsuba_compare.py [--patina PATH] [--spp N] [--out DIR]
 
 Measured on a 2-core x86-64 VM (Mitsuba 3.9.1 scalar_rgb, 160x120, 1024 spp both, Patina

@@ -22,7 +22,6 @@ use std::path::Path;
 use divan::Bencher;
 use glam::Vec3;
 use patina_ref_tracer::bake::no_progress;
-use patina_ref_tracer::pipeline;
 use patina_ref_tracer::render::{LightSampling, RenderSettings, SurfaceMaterial};
 use patina_ref_tracer::scene::{ConductorIor, ConductorMaterial, Material, Scene};
 
@@ -62,8 +61,8 @@ fn prepare(size: u32, map_size: usize, exposure_rays: u32) -> Prepared {
     let world = scene.build_world();
     let camera = scene.camera.camera().expect("camera");
     let baked = scene.bake_geometry(&world, &no_progress).expect("bake");
-    let aged = pipeline::age(&scene, &baked, 20.0).expect("age");
-    let materials = pipeline::surface_materials(&scene, &camera, &aged).expect("materials");
+    let aged = scene.age(&baked, 20.0).expect("age");
+    let materials = scene.surface_materials(&camera, &aged).expect("materials");
     Prepared {
         scene,
         world,
@@ -86,7 +85,7 @@ fn plain_copper(mut p: Prepared) -> Prepared {
             });
         }
     }
-    let models = pipeline::material_models(&p.scene).expect("materials");
+    let models = p.scene.material_models().expect("materials");
     p.materials = p
         .scene
         .objects
@@ -103,16 +102,15 @@ fn profile_render(copper: bool, sampling: LightSampling) {
         p = plain_copper(p);
     }
     p.scene.render.light_sampling = sampling;
-    let settings = RenderSettings { spp: 4, seed: 1 };
-    let (film, stats) = pipeline::render_scene(
-        &p.scene,
-        &p.world,
-        &p.camera,
-        &p.materials,
-        settings,
-        &no_progress,
-    )
-    .expect("render");
+    let settings = RenderSettings {
+        spp: 4,
+        seed: 1,
+        ..p.scene.render
+    };
+    let (film, stats) = p
+        .scene
+        .render_image(&p.world, &p.camera, &p.materials, settings, &no_progress)
+        .expect("render");
     // FNV-1a over the pixels' bits: equal hashes, bit-identical images.
     let hash = film
         .pixels()
@@ -136,11 +134,15 @@ fn statue_512_16spp_depth3(b: Bencher) {
         camera,
         materials,
     } = prepare(512, 512, 32);
-    let settings = RenderSettings { spp: 16, seed: 1 };
+    let settings = RenderSettings {
+        spp: 16,
+        seed: 1,
+        ..scene.render
+    };
     b.bench(|| {
-        let (film, stats) =
-            pipeline::render_scene(&scene, &world, &camera, &materials, settings, &no_progress)
-                .expect("render");
+        let (film, stats) = scene
+            .render_image(&world, &camera, &materials, settings, &no_progress)
+            .expect("render");
         eprintln!("{:.1} Mrays/s", stats.mrays_per_second());
         film
     });
@@ -150,17 +152,16 @@ fn statue_512_16spp_depth3(b: Bencher) {
 fn statue_copper_512_16spp_depth3(b: Bencher, sampling: LightSampling) {
     let mut p = plain_copper(prepare(512, 512, 32));
     p.scene.render.light_sampling = sampling;
-    let settings = RenderSettings { spp: 16, seed: 1 };
+    let settings = RenderSettings {
+        spp: 16,
+        seed: 1,
+        ..p.scene.render
+    };
     b.bench(|| {
-        let (film, stats) = pipeline::render_scene(
-            &p.scene,
-            &p.world,
-            &p.camera,
-            &p.materials,
-            settings,
-            &no_progress,
-        )
-        .expect("render");
+        let (film, stats) = p
+            .scene
+            .render_image(&p.world, &p.camera, &p.materials, settings, &no_progress)
+            .expect("render");
         eprintln!("{:.1} Mrays/s", stats.mrays_per_second());
         film
     });

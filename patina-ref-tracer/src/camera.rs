@@ -47,7 +47,7 @@ impl Camera {
                 format!("must be in (0, 180) degrees, got {vfov_degrees}"),
             ));
         }
-        if let Err(m) = crate::scene::check_image_size(width.into(), height.into(), "pixels") {
+        if let Err(m) = crate::limits::check_image_size(width.into(), height.into(), "pixels") {
             return Err(Error::invalid("resolution", m));
         }
         let forward = (look_at - look_from)

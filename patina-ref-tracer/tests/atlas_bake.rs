@@ -452,7 +452,6 @@ fn scene_with_uvless_quad() -> patina_ref_tracer::scene::Scene {
 
 #[test]
 fn the_pipeline_gives_aged_meshes_without_uvs_an_atlas_in_texture_space_only() {
-    use patina_ref_tracer::pipeline;
     use patina_ref_tracer::scene::{BakeSpace, BakedGeometry, Shape};
     let uvs_of = |s: &patina_ref_tracer::scene::Scene| match &s.objects[0].shape {
         Shape::Mesh(m) => m.uvs.is_some(),
@@ -461,9 +460,7 @@ fn the_pipeline_gives_aged_meshes_without_uvs_an_atlas_in_texture_space_only() {
     // Screen space needs no UVs: nothing changes.
     let mut screen = scene_with_uvless_quad();
     screen.aging.as_mut().unwrap().space = BakeSpace::Screen;
-    assert!(pipeline::generate_missing_uvs(&mut screen)
-        .unwrap()
-        .is_empty());
+    assert!(screen.generate_missing_uvs().unwrap().is_empty());
     assert!(!uvs_of(&screen));
 
     // Texture space without the atlas: a clear error naming the mesh file.
@@ -473,10 +470,10 @@ fn the_pipeline_gives_aged_meshes_without_uvs_an_atlas_in_texture_space_only() {
     assert!(e.to_string().contains("spot_nouv.obj"), "{e}");
 
     // With it: object 0 gets UVs, bakes, and the bake's ray count is chart texels only.
-    assert_eq!(pipeline::generate_missing_uvs(&mut scene).unwrap(), vec![0]);
+    assert_eq!(scene.generate_missing_uvs().unwrap(), vec![0]);
     assert!(uvs_of(&scene));
     let world = scene.build_world();
-    let (baked, stage) = pipeline::bake_timed(&scene, &world, &no_progress).unwrap();
+    let (baked, traced_points) = scene.bake_geometry_counted(&world, &no_progress).unwrap();
     let BakedGeometry::Texture(maps) = baked else {
         panic!("texture space expected")
     };
@@ -487,21 +484,20 @@ fn the_pipeline_gives_aged_meshes_without_uvs_an_atlas_in_texture_space_only() {
     };
     let counts = texel_counts(world.mesh(0).unwrap(), layout).unwrap();
     assert_eq!(maps[0].1.covered_count(), counts.chart + counts.gutter);
-    assert_eq!(stage.rays, 16 * counts.chart as u64);
+    assert_eq!(traced_points, counts.chart as u64);
     // Aging and binding work on the generated UVs.
-    let aged = pipeline::age(&scene, &BakedGeometry::Texture(maps), 1.0).unwrap();
+    let aged = scene.age(&BakedGeometry::Texture(maps), 1.0).unwrap();
     let camera = scene.camera.camera().unwrap();
-    assert!(pipeline::surface_materials(&scene, &camera, &aged).is_ok());
+    assert!(scene.surface_materials(&camera, &aged).is_ok());
 }
 
 #[test]
 fn uvs_that_cannot_be_made_are_errors_naming_the_object_and_file() {
-    use patina_ref_tracer::pipeline;
     use patina_ref_tracer::scene::{Material, Thickness};
     // A texture far too small for the charts.
     let mut scene = scene_with_uvless_quad();
     scene.aging.as_mut().unwrap().map_size = (8, 8);
-    let e = pipeline::generate_missing_uvs(&mut scene).unwrap_err();
+    let e = scene.generate_missing_uvs().unwrap_err();
     let text = e.to_string();
     assert!(
         text.contains("`quad`") && text.contains("spot_nouv.obj") && text.contains("map size"),
@@ -515,7 +511,9 @@ fn uvs_that_cannot_be_made_are_errors_naming_the_object_and_file() {
     };
     l.layers[0].thickness = Thickness::Map(PathBuf::from("painted.exr"));
     let camera = scene.camera.camera().unwrap();
-    let e = pipeline::surface_materials(&scene, &camera, &pipeline::AgedMaps::None).unwrap_err();
+    let e = scene
+        .surface_materials(&camera, &patina_ref_tracer::scene::AgedMaps::None)
+        .unwrap_err();
     let text = e.to_string();
     assert!(
         text.contains("layers[0].thickness_map")

@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
-use patina_ref_tracer::scene::{Light, Material, Shape, Thickness};
+use patina_ref_tracer::render::Light;
+use patina_ref_tracer::scene::{Material, Shape, Thickness};
 use patina_ref_tracer::{Error, Scene};
 
 fn data(name: &str) -> PathBuf {
@@ -197,22 +198,17 @@ fn the_workflow_ray_scene_renders_the_edited_maps() {
     s.camera.height = 32;
     let world = s.build_world();
     let camera = s.camera.camera().unwrap();
-    let materials = patina_ref_tracer::pipeline::surface_materials(
-        &s,
-        &camera,
-        &patina_ref_tracer::pipeline::AgedMaps::None,
-    )
-    .unwrap();
-    let settings = patina_ref_tracer::render::RenderSettings { spp: 4, seed: 1 };
-    let (film, _) = patina_ref_tracer::pipeline::render_scene(
-        &s,
-        &world,
-        &camera,
-        &materials,
-        settings,
-        &|_, _| {},
-    )
-    .unwrap();
+    let materials = s
+        .surface_materials(&camera, &patina_ref_tracer::scene::AgedMaps::None)
+        .unwrap();
+    let settings = patina_ref_tracer::render::RenderSettings {
+        spp: 4,
+        seed: 1,
+        ..s.render
+    };
+    let (film, _) = s
+        .render_image(&world, &camera, &materials, settings, &|_, _| {})
+        .unwrap();
     // Pixels whose centre ray hits the statue (object 1: the ground mesh is object 0).
     let mut sum = Vec3::ZERO;
     let mut n = 0;

@@ -161,11 +161,18 @@ fn render(
         camera,
         lights: &lights,
         materials: &scene.materials,
-        max_depth,
-        light_sampling,
     };
-    let (film, stats) =
-        render::render(&input, RenderSettings { spp, seed: 7 }, &|_, _| {}).expect("render");
+    let (film, stats) = render::render(
+        &input,
+        RenderSettings {
+            spp,
+            max_depth,
+            seed: 7,
+            light_sampling,
+        },
+        &|_, _| {},
+    )
+    .expect("render");
     assert_eq!(stats.dropped_samples, 0);
     film
 }
@@ -539,8 +546,6 @@ fn one_light_per_vertex_adds_up_every_light() {
                     camera: &camera,
                     lights: &lights,
                     materials: &scene.materials,
-                    max_depth: 1,
-                    light_sampling: sampling,
                 };
                 // One light per vertex has the larger variance: 128 spp put its standard error
                 // near 0.2%.
@@ -549,8 +554,17 @@ fn one_light_per_vertex_adds_up_every_light() {
                 } else {
                     16
                 };
-                let (film, stats) =
-                    render::render(&input, RenderSettings { spp, seed: 5 }, &|_, _| {}).unwrap();
+                let (film, stats) = render::render(
+                    &input,
+                    RenderSettings {
+                        spp,
+                        max_depth: 1,
+                        seed: 5,
+                        light_sampling: sampling,
+                    },
+                    &|_, _| {},
+                )
+                .unwrap();
                 assert_eq!(stats.dropped_samples, 0);
                 let paths = u64::from(n_px * n_px * spp);
                 if sampling == LightSampling::One {

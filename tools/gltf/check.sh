@@ -10,7 +10,7 @@ out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 
 (cd "$here" && npm install --no-audit --no-fund --silent)
-(cd "$root" && cargo build -p patina-ref-tracer --bin patina)
-"$target/debug/patina" export "$root/patina-ref-tracer/tests/data/statue_export.toml" \
+(cd "$root" && cargo build -p patina-cli --bin patina)
+"$target/debug/patina" export "$root/patina-cli/tests/data/statue_export.toml" \
     --years 0,5,20,100 -o "$out/statue.glb"
 node "$here/validate.mjs" "$out/statue.glb"

@@ -408,7 +408,7 @@ impl Mesh {
     }
 
     /// Writes the mesh as OBJ (`v`, `vt` when it has UVs, `vn`, `f v/vt/vn`, 1-based),
-    /// atomically ([`crate::render::film::write_atomically`]).
+    /// atomically ([`crate::files::write_atomically`]).
     pub fn write_obj(&self, path: &Path) -> Result<()> {
         use std::fmt::Write as _;
         let mut text = String::new();
@@ -432,7 +432,7 @@ impl Mesh {
                 writeln!(text, "f {a}//{a} {b}//{b} {c}//{c}")
             };
         }
-        crate::render::film::write_atomically(path, |tmp| {
+        crate::files::write_atomically(path, |tmp| {
             std::fs::write(tmp, &text).map_err(|source| Error::Write {
                 path: path.to_path_buf(),
                 source,

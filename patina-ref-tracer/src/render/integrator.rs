@@ -37,7 +37,7 @@ use crate::rng::SampleRng;
 use crate::sampling::{cosine_hemisphere, orthonormal_basis};
 
 use super::light::{EnvironmentMap, Light, LightSample, LightSampling};
-use super::RenderInput;
+use super::{RenderInput, RenderSettings};
 
 /// An orthonormal shading frame with `n` as its z axis.
 #[derive(Clone, Copy, Debug)]
@@ -178,25 +178,38 @@ impl<'a> LightSet<'a> {
 /// [`super::render`] builds them once and calls [`radiance_with`].
 ///
 /// [`SurfaceMaterial::uniform_bsdf`]: super::SurfaceMaterial::uniform_bsdf
-pub fn radiance(input: &RenderInput<'_>, camera_ray: Ray, rng: &mut SampleRng) -> (Vec3, u64) {
+pub fn radiance(
+    input: &RenderInput<'_>,
+    settings: &RenderSettings,
+    camera_ray: Ray,
+    rng: &mut SampleRng,
+) -> (Vec3, u64) {
     let uniform: Vec<_> = input
         .materials
         .iter()
         .map(super::SurfaceMaterial::uniform_bsdf)
         .collect();
-    let lights = LightSet::new(input.lights, input.light_sampling);
-    radiance_with(input, &uniform, &lights, camera_ray, rng)
+    let lights = LightSet::new(input.lights, settings.light_sampling);
+    radiance_with(
+        input,
+        &uniform,
+        &lights,
+        settings.max_depth,
+        camera_ray,
+        rng,
+    )
 }
 
 /// [`radiance`] with each material's BSDF given where it is the same at every hit (`uniform[i]`
 /// for material `i`, from [`super::SurfaceMaterial::uniform_bsdf`]; `None` or missing: built
-/// per hit) and the lights prepared (`lights`, from `input.lights`; its sampling is used, not
-/// `input.light_sampling`). Skipping the per-hit build for plain materials changes nothing in
+/// per hit), the lights prepared (`lights`, from `input.lights` and the light sampling) and
+/// paths of at most `max_depth` scattering events. Skipping the per-hit build for plain materials changes nothing in
 /// the result.
 pub fn radiance_with(
     input: &RenderInput<'_>,
     uniform: &[Option<LayeredBsdf<'_, Vec3>>],
     lights: &LightSet<'_>,
+    max_depth: u32,
     camera_ray: Ray,
     rng: &mut SampleRng,
 ) -> (Vec3, u64) {
@@ -209,11 +222,11 @@ pub fn radiance_with(
     let mut previous: Option<(Vec3, f32, f32)> = None;
     let sky = lights.sky;
 
-    for depth in 0..=input.max_depth {
+    for depth in 0..=max_depth {
         rays += 1;
         // The last ray only matters if it escapes to the sky: an any-hit query answers that
         // for less than the closest hit (it stops at the first triangle and builds no hit).
-        let hit = if depth == input.max_depth {
+        let hit = if depth == max_depth {
             if input.world.is_occluded(&ray, f32::INFINITY) {
                 break;
             }

@@ -12,7 +12,6 @@ pub mod film;
 pub mod integrator;
 pub mod light;
 pub mod material;
-pub mod sheet;
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
@@ -45,19 +44,33 @@ pub struct RenderInput<'a> {
     pub lights: &'a [Light],
     /// One material per world object, in object order.
     pub materials: &'a [SurfaceMaterial],
-    /// Maximum number of scattering events per path (1 = direct light only).
-    pub max_depth: u32,
-    /// How next-event estimation picks the lights it samples at each vertex.
-    pub light_sampling: LightSampling,
 }
 
-/// How many samples, and the seed they are keyed by.
+/// How a render samples: paths per pixel, their length, the seed and the light selection
+/// (a scene file's `[render]` table).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RenderSettings {
     /// Paths per pixel.
     pub spp: u32,
+    /// Maximum number of scattering events per path (1 = direct light only).
+    pub max_depth: u32,
     /// Seed of every random number.
     pub seed: u64,
+    /// How next-event estimation picks the lights it samples at each vertex
+    /// (`light_sampling = "all" | "one"`).
+    pub light_sampling: LightSampling,
+}
+
+impl Default for RenderSettings {
+    /// 16 spp, depth 8, seed 0, every light at every vertex.
+    fn default() -> Self {
+        RenderSettings {
+            spp: 16,
+            max_depth: 8,
+            seed: 0,
+            light_sampling: LightSampling::All,
+        }
+    }
 }
 
 /// What a render did.
@@ -115,7 +128,7 @@ pub fn render(
         .iter()
         .map(SurfaceMaterial::uniform_bsdf)
         .collect();
-    let lights = integrator::LightSet::new(input.lights, input.light_sampling);
+    let lights = integrator::LightSet::new(input.lights, settings.light_sampling);
     let done = AtomicUsize::new(0);
     let rays = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
@@ -169,7 +182,8 @@ fn render_pixel(
         let mut rng = SampleRng::new(settings.seed, pixel, u64::from(s));
         let [jx, jy] = rng.next_2d();
         let ray = input.camera.ray(x as f32 + jx, y as f32 + jy);
-        let (l, r) = integrator::radiance_with(input, uniform, lights, ray, &mut rng);
+        let (l, r) =
+            integrator::radiance_with(input, uniform, lights, settings.max_depth, ray, &mut rng);
         rays += r;
         if l.is_finite() && l.min_element() >= 0.0 {
             sum += l;
@@ -226,11 +240,18 @@ mod tests {
                     camera: &camera,
                     lights: &lights,
                     materials: &materials,
-                    max_depth: 3,
-                    light_sampling: LightSampling::All,
                 };
-                let (film, stats) =
-                    render(&input, RenderSettings { spp: 64, seed: 3 }, &|_, _| {}).unwrap();
+                let (film, stats) = render(
+                    &input,
+                    RenderSettings {
+                        spp: 64,
+                        max_depth: 3,
+                        seed: 3,
+                        light_sampling: LightSampling::All,
+                    },
+                    &|_, _| {},
+                )
+                .unwrap();
                 assert_eq!(stats.dropped_samples, 0);
                 // The central 6x6 pixels lie on the sphere (it spans ~14 px of the 24 px image).
                 let mut sum = Vec3::ZERO;
@@ -297,13 +318,20 @@ mod tests {
                 camera: &camera,
                 lights,
                 materials: &materials,
-                max_depth: 1,
-                light_sampling: LightSampling::All,
             };
-            render(&input, RenderSettings { spp, seed: 4 }, &|_, _| {})
-                .unwrap()
-                .0
-                .mean()
+            render(
+                &input,
+                RenderSettings {
+                    spp,
+                    max_depth: 1,
+                    seed: 4,
+                    light_sampling: LightSampling::All,
+                },
+                &|_, _| {},
+            )
+            .unwrap()
+            .0
+            .mean()
         };
         let reference = mean(&[sun], 1);
         let expected = Vec3::new(1.0, 0.8, 0.6) * (0.6 / core::f32::consts::PI * e_floor);
@@ -347,10 +375,13 @@ mod tests {
                 camera: &camera,
                 lights: &lights,
                 materials: &materials,
+            };
+            let settings = RenderSettings {
+                spp: 4,
                 max_depth: 3,
+                seed: 9,
                 light_sampling,
             };
-            let settings = RenderSettings { spp: 4, seed: 9 };
             let a = one.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
             let b = three.install(|| render(&input, settings, &|_, _| {}).unwrap().0);
             assert_eq!(a, b, "{light_sampling:?}");
@@ -386,10 +417,18 @@ mod tests {
             camera: &camera,
             lights: &lights,
             materials: &materials,
-            max_depth: 1,
-            light_sampling: LightSampling::All,
         };
-        let (film, _) = render(&input, RenderSettings { spp: 1, seed: 0 }, &|_, _| {}).unwrap();
+        let (film, _) = render(
+            &input,
+            RenderSettings {
+                spp: 1,
+                max_depth: 1,
+                seed: 0,
+                light_sampling: LightSampling::All,
+            },
+            &|_, _| {},
+        )
+        .unwrap();
         let expected = 0.6 / core::f32::consts::PI * 2.0;
         for p in film.pixels() {
             assert!((p.x - expected).abs() < 1e-4, "{p} vs {expected}");

@@ -7,12 +7,28 @@
 //! read ([`ray_file`]). Paths in a scene file resolve relative to that file; meshes are loaded
 //! and placed in world space on load, so a `Scene` is self-contained.
 //!
-//! Material presets (`"copper"`, `"cuprite"`, ...) are kept as names here and validated by the
-//! renderer against `patina_core`'s presets.
+//! Material presets (`"copper"`, `"cuprite"`, ...) are kept as names here and validated against
+//! `patina_core`'s presets when the materials are bound ([`Scene::material_models`]).
+//!
+//! From a scene to pixels, top to bottom:
+//!
+//! 1. [`Scene::load`] reads the file;
+//! 2. [`Scene::generate_missing_uvs`] gives meshes that texture-space aging needs UVs for and
+//!    that have none a generated atlas;
+//! 3. [`Scene::build_world`] builds the BVH and shapes;
+//! 4. [`Scene::bake_geometry`] bakes incline and exposure once per geometry;
+//! 5. [`Scene::age`] grows the layer thickness maps of one age from them;
+//! 6. [`Scene::material_models`] (once) and [`Scene::bind_materials`] (per age) bind every
+//!    material to `patina_core` presets and its layers to constants, EXR maps or the aged maps;
+//! 7. [`Scene::render_image`] path-traces the image.
 
+mod aging;
+mod binding;
 pub mod program;
 pub mod ray_file;
 pub mod toml_file;
+
+pub use aging::{AgedLayers, AgedMaps};
 
 use std::path::{Path, PathBuf};
 
@@ -25,68 +41,8 @@ use crate::bake::{
 use crate::camera::Camera;
 use crate::error::{Error, Location, Result};
 use crate::geometry::{Mesh, Plane, Sphere, World, WorldBuilder};
-
-/// The most pixels a camera image (and so a screen-space map) may have: `2^28`, the bound on
-/// texture-space map sizes too (16384 x 16384; a render of that size already needs several GB).
-pub const MAX_PIXELS: u64 = 1 << 28;
-
-/// The most samples per pixel, and exposure rays per texel: `2^24`. Beyond it `f32` cannot
-/// count the samples exactly (stratum indices and averages lose their last units).
-pub const MAX_SAMPLES: u32 = 1 << 24;
-
-/// The most rays one render or bake may be estimated to trace: `2^36 ≈ 6.9e10`. The estimate is
-/// pixels x spp x (max_depth + 1) path segments for a render (the longest paths; each segment
-/// also traces up to one shadow ray per light), texels x exposure rays for a bake. A 2-core
-/// machine traces a few million to a few tens of millions of rays per second, so the limit is
-/// an hour or more of work; a mistyped `spp` must not silently start a job of days. Real scenes
-/// stay far below it (the bundled statue: 480 x 640 x 64 spp x 9 = 1.8e8; a 3840 x 2160 image
-/// at 256 spp and depth 8: 1.9e10).
-pub const MAX_RAYS: u64 = 1 << 36;
-
-/// The longest path a render may ask for, in scattering events: `1024`. Even at an albedo of
-/// 0.99 a path keeps `0.99^1024 ≈ 3e-5` of its energy after that many bounces.
-pub const MAX_DEPTH: u32 = 1024;
-
-/// Ages against `patina_maps`' accepted range `[0, MAX_YEARS]`; the message names the age.
-pub fn check_years(years: &[f32]) -> std::result::Result<(), String> {
-    let max = patina_maps::aging::MAX_YEARS;
-    match years.iter().find(|y| !(0.0..=max).contains(*y)) {
-        None => Ok(()),
-        Some(y) => Err(format!(
-            "age {} is outside [0, {max}] years",
-            crate::error::number(*y)
-        )),
-    }
-}
-
-/// `width x height` against [`MAX_PIXELS`]; the message names the size (`unit` is "pixels"
-/// or "texels").
-pub fn check_image_size(width: u64, height: u64, unit: &str) -> std::result::Result<(), String> {
-    if width == 0 || height == 0 {
-        return Err(format!("must be positive, got {width} x {height}"));
-    }
-    match width.checked_mul(height) {
-        Some(n) if n <= MAX_PIXELS => Ok(()),
-        _ => Err(format!(
-            "{width} x {height} = {:.3e} {unit} is more than the limit of {MAX_PIXELS} (2^28, \
-             e.g. 16384 x 16384)",
-            width as f64 * height as f64
-        )),
-    }
-}
-
-/// A sample count against [`MAX_SAMPLES`].
-pub fn check_sample_count(n: u32) -> std::result::Result<(), String> {
-    if n == 0 {
-        Err("must be at least 1, got 0".into())
-    } else if n > MAX_SAMPLES {
-        Err(format!(
-            "{n} is more than the limit of {MAX_SAMPLES} (2^24) per pixel or texel"
-        ))
-    } else {
-        Ok(())
-    }
-}
+use crate::limits::{check_sample_count, MAX_DEPTH, MAX_RAYS};
+use crate::render::{Light, RenderSettings};
 
 /// A complete scene.
 #[derive(Clone, Debug)]
@@ -137,9 +93,6 @@ impl CameraSettings {
         )
     }
 }
-
-/// A light source: the renderer's own type (one definition for scenes and rendering).
-pub use crate::render::light::Light;
 
 /// A material with the name objects use to refer to it.
 #[derive(Clone, Debug, PartialEq)]
@@ -263,16 +216,9 @@ pub enum Shape {
     Plane(Plane),
 }
 
-/// Aging environment (docs/reference.md §5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Environment {
-    /// Urban/industrial air: cuprite, then brochantite.
-    Urban,
-    /// Coastal air: cuprite, then atacamite.
-    Marine,
-    /// Rural air: slow; cuprite, then brochantite after decades.
-    Rural,
-}
+/// Aging environment (docs/reference.md §5): `patina_maps`' presets, named in scene files as
+/// `"urban"`, `"marine"` and `"rural"`.
+pub use patina_maps::Environment;
 
 /// Where geometry maps are baked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -319,31 +265,6 @@ impl Aging {
             accessibility: self.accessibility,
             seed: self.seed,
             up: Vec3::Y,
-        }
-    }
-}
-
-/// Render settings.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct RenderSettings {
-    /// Samples per pixel.
-    pub spp: u32,
-    /// Maximum path length (bounces).
-    pub max_depth: u32,
-    /// Seed of the renderer's random numbers.
-    pub seed: u64,
-    /// How next-event estimation picks its lights (`light_sampling = "all" | "one"`).
-    pub light_sampling: crate::render::LightSampling,
-}
-
-impl Default for RenderSettings {
-    /// 16 spp, depth 8, seed 0, every light at every vertex.
-    fn default() -> Self {
-        RenderSettings {
-            spp: 16,
-            max_depth: 8,
-            seed: 0,
-            light_sampling: crate::render::LightSampling::All,
         }
     }
 }

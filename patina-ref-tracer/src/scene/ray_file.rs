@@ -57,12 +57,13 @@ use std::path::Path;
 use glam::{Vec2, Vec3};
 
 use super::{
-    Aging, BakeSpace, CameraSettings, Coupling, Layer, LayeredMaterial, Light, Material,
-    NamedMaterial, Object, RenderSettings, Scene, Shape, Substrate, Thickness,
+    Aging, BakeSpace, CameraSettings, Coupling, Layer, LayeredMaterial, Material, NamedMaterial,
+    Object, Scene, Shape, Substrate, Thickness,
 };
 use crate::error::{number, vector, Error, Location, Result};
 use crate::geometry::mesh::MAX_COORDINATE;
 use crate::geometry::{Mesh, Sphere};
+use crate::render::{Light, RenderSettings};
 
 /// A token with its 1-based line.
 #[derive(Clone, Copy)]

@@ -40,9 +40,9 @@
 //!
 //! Limits, checked on load so that a typo cannot exhaust memory, start a job of days or
 //! overflow `f32` (see the constants for why each is where it is): `resolution` and `map_size`
-//! up to [`MAX_PIXELS`](super::MAX_PIXELS); `spp` and `exposure_rays` up to
-//! [`MAX_SAMPLES`](super::MAX_SAMPLES); `max_depth` up to [`MAX_DEPTH`](super::MAX_DEPTH); the
-//! estimated work of the render and of the bake up to [`MAX_RAYS`](super::MAX_RAYS) rays;
+//! up to [`MAX_PIXELS`](crate::limits::MAX_PIXELS); `spp` and `exposure_rays` up to
+//! [`MAX_SAMPLES`](crate::limits::MAX_SAMPLES); `max_depth` up to [`MAX_DEPTH`](crate::limits::MAX_DEPTH); the
+//! estimated work of the render and of the bake up to [`MAX_RAYS`](crate::limits::MAX_RAYS) rays;
 //! placed meshes, spheres, planes, the camera and point lights within [`MAX_COORDINATE`] of the
 //! origin; colours and radiometric values up to 1e30; ages up to `patina_maps::aging::MAX_YEARS`.
 
@@ -56,13 +56,14 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::{
-    check_image_size, check_years, Aging, BakeSpace, CameraSettings, ConductorIor,
-    ConductorMaterial, Coupling, Environment, Layer, LayeredMaterial, Light, Material,
-    NamedMaterial, Object, RenderSettings, Scene, Shape, Substrate, Thickness,
+    Aging, BakeSpace, CameraSettings, ConductorIor, ConductorMaterial, Coupling, Environment,
+    Layer, LayeredMaterial, Material, NamedMaterial, Object, Scene, Shape, Substrate, Thickness,
 };
 use crate::error::{number, vector, Error, Location, Result};
 use crate::geometry::mesh::MAX_COORDINATE;
 use crate::geometry::{Mesh, Plane, Sphere, Transform};
+use crate::limits::{check_image_size, check_years};
+use crate::render::{Light, RenderSettings};
 
 // ---------------------------------------------------------------------------------------------
 // Validated value types: checking inside `Deserialize` lets `toml` attach the value's position.
@@ -901,8 +902,22 @@ pub fn parse(source: &str, path: &Path) -> Result<Scene> {
                 ))
             }
         };
+        let name = o.name.unwrap_or_else(|| format!("object{i}"));
+        if let Err(m) = check_object_name(&name) {
+            return Err(ctx.key_error(&field, "name", m));
+        }
+        if let Some(j) = objects.iter().position(|other: &Object| other.name == name) {
+            return Err(ctx.key_error(
+                &field,
+                "name",
+                format!(
+                    "`{name}` is already the name of objects[{j}]; object names must be unique, \
+                     since the maps written for an object are named after it"
+                ),
+            ));
+        }
         objects.push(Object {
-            name: o.name.unwrap_or_else(|| format!("object{i}")),
+            name,
             shape,
             material,
         });
@@ -1018,6 +1033,28 @@ fn invalid_message(e: Error) -> String {
     match e {
         Error::InvalidArgument { message, .. } => message,
         other => other.to_string(),
+    }
+}
+
+/// An object name against what output file names can hold: the geometry and thickness maps of
+/// an object are written as `geometry_<name>.exr` and `thickness_<name>_<age>.exr`.
+fn check_object_name(name: &str) -> std::result::Result<(), String> {
+    if name.is_empty() || name == "." || name == ".." {
+        Err(format!(
+            "`{name}` cannot be used in a file name, and the maps written for an object are \
+             named after it"
+        ))
+    } else if let Some(c) = name
+        .chars()
+        .find(|c| matches!(c, '/' | '\\') || c.is_control())
+    {
+        Err(format!(
+            "`{}` holds {c:?}, which cannot be used in a file name (the maps written for an \
+             object are named after it)",
+            name.escape_debug()
+        ))
+    } else {
+        Ok(())
     }
 }
 
@@ -1158,6 +1195,37 @@ spp = 4
 
     fn err(text: &str) -> Error {
         parse(text, Path::new("bad.toml")).unwrap_err()
+    }
+
+    #[test]
+    fn object_names_must_be_unique_and_fit_in_a_file_name() {
+        // The unnamed plane is `object0`; a second object may not take that name.
+        let taken = MINIMAL.replace("name = \"ball\"", "name = \"object0\"");
+        let e = err(&taken).to_string();
+        let line = MINIMAL
+            .lines()
+            .position(|l| l == "name = \"ball\"")
+            .unwrap()
+            + 1;
+        assert!(e.starts_with(&format!("bad.toml:{line}:")), "{e}");
+        assert!(
+            e.contains("`objects[1].name`") && e.contains("objects[0]") && e.contains("unique"),
+            "{e}"
+        );
+        // TOML escapes: `\\` is a backslash, `\t` a tab.
+        for bad in ["", "..", "left/arm", r"a\\b", r"tab\there"] {
+            let text = MINIMAL.replace("name = \"ball\"", &format!("name = \"{bad}\""));
+            let e = err(&text).to_string();
+            assert!(
+                e.contains("`objects[1].name`") && e.contains("file name"),
+                "{bad}: {e}"
+            );
+        }
+        let fine = MINIMAL.replace("name = \"ball\"", "name = \"Ball (left) #2\"");
+        assert_eq!(
+            parse(&fine, Path::new("ok.toml")).unwrap().objects[1].name,
+            "Ball (left) #2"
+        );
     }
 
     #[test]

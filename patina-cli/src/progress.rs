@@ -1,4 +1,4 @@
-//! Terminal progress bars for long pipeline stages (feature `cli`).
+//! Terminal progress bars for long pipeline stages.
 //!
 //! [`StageBars::update`] has the shape of [`crate::pipeline::PipelineProgress`]: one bar per
 //! stage label, created the first time that stage reports, all drawn together.

@@ -15,9 +15,9 @@ use glam::Vec2;
 use patina_gltf::glb::{self, GlbMaterial, GlbMesh, GlbSpecular};
 use patina_gltf::ResidualStats;
 
-use crate::error::{Error, Result};
 use crate::pipeline::{self, PipelineProgress, StageTiming};
-use crate::scene::{BakeSpace, BakedGeometry, Scene};
+use patina_ref_tracer::error::{Error, Result};
+use patina_ref_tracer::scene::{BakeSpace, BakedGeometry, Scene};
 
 /// The fit residual of one object at one age.
 #[derive(Clone, Debug)]
@@ -116,7 +116,7 @@ pub fn export_glb(
                 "mesh",
                 format!(
                     "{}: object `{}` has no texture coordinates (no `vt` in its OBJ); export \
-                     needs a UV layout (pipeline::generate_missing_uvs makes one)",
+                     needs a UV layout (Scene::generate_missing_uvs makes one)",
                     scene.path.display(),
                     scene.objects[o].name
                 ),
@@ -131,7 +131,7 @@ pub fn export_glb(
             "texture-space bake expected".to_string(),
         ));
     };
-    let models = pipeline::material_models(scene)?;
+    let models = scene.material_models()?;
     let mut meshes: Vec<GlbMesh> = objects
         .iter()
         .map(|&o| {
@@ -153,8 +153,8 @@ pub fn export_glb(
     let mut variants = Vec::new();
     for &y in years {
         let t = Instant::now();
-        let aged = pipeline::age(scene, &baked, y)?;
-        let materials = pipeline::bind_materials(scene, &models, &camera, &aged)?;
+        let aged = scene.age(&baked, y)?;
+        let materials = scene.bind_materials(&models, &camera, &aged)?;
         age_seconds += t.elapsed().as_secs_f64();
         let label = pipeline::years_label(y);
         variants.push(format!(

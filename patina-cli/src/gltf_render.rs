@@ -15,12 +15,12 @@ use glam::{Vec2, Vec3};
 use patina_gltf::GltfMaterial;
 use rayon::prelude::*;
 
-use crate::camera::Camera;
-use crate::error::{Error, Result};
-use crate::geometry::{Hit, World};
-use crate::render::integrator::Frame;
-use crate::render::{Light, SurfaceMaterial};
-use crate::rng::SampleRng;
+use patina_ref_tracer::camera::Camera;
+use patina_ref_tracer::error::{Error, Result};
+use patina_ref_tracer::geometry::{Hit, World};
+use patina_ref_tracer::render::integrator::Frame;
+use patina_ref_tracer::render::{Light, SurfaceMaterial};
+use patina_ref_tracer::rng::SampleRng;
 
 /// One glTF metallic-roughness material per texel, decoded from its textures.
 #[derive(Clone, Debug)]

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use patina_ref_tracer::export::{export_glb, residual_path};
+use patina_cli::export::{export_glb, residual_path};
 use patina_ref_tracer::Scene;
 
 fn data(name: &str) -> PathBuf {
@@ -209,7 +209,7 @@ fn bad_input_is_one_clear_error() {
 }
 
 /// The materials of an exported file as the tracer's glTF textures, one per variant.
-fn textures_of(glb_path: &Path) -> Vec<patina_ref_tracer::gltf_render::GltfTexture> {
+fn textures_of(glb_path: &Path) -> Vec<patina_cli::gltf_render::GltfTexture> {
     let bytes = std::fs::read(glb_path).unwrap();
     let glb = gltf::Gltf::from_slice(&bytes).unwrap();
     let blob = glb.blob.as_deref().unwrap();
@@ -223,7 +223,7 @@ fn textures_of(glb_path: &Path) -> Vec<patina_ref_tracer::gltf_render::GltfTextu
         .materials()
         .map(|m| {
             let pbr = m.pbr_metallic_roughness();
-            let tex = patina_ref_tracer::gltf_render::GltfTexture::from_pngs(
+            let tex = patina_cli::gltf_render::GltfTexture::from_pngs(
                 &png(pbr.base_color_texture().unwrap().texture()),
                 &png(pbr.metallic_roughness_texture().unwrap().texture()),
             )
@@ -260,8 +260,7 @@ const PIXEL_P90_TOLERANCE: f32 = 0.20;
 
 #[test]
 fn exported_material_renders_like_the_layered_bsdf() {
-    use patina_ref_tracer::gltf_render::{render_direct, Shading};
-    use patina_ref_tracer::pipeline;
+    use patina_cli::gltf_render::{render_direct, Shading};
 
     let scene = Scene::load(&data("statue_export.toml")).unwrap();
     let dir = fresh_dir("render");
@@ -275,10 +274,10 @@ fn exported_material_renders_like_the_layered_bsdf() {
     let camera = scene.camera.camera().unwrap();
     let lights = scene.lights.clone();
     let baked = scene.bake_geometry(&world, &|_, _| {}).unwrap();
-    let models = pipeline::material_models(&scene).unwrap();
+    let models = scene.material_models().unwrap();
     for (&y, tex) in ages.iter().zip(textures) {
-        let aged = pipeline::age(&scene, &baked, y).unwrap();
-        let surfaces = pipeline::bind_materials(&scene, &models, &camera, &aged).unwrap();
+        let aged = scene.age(&baked, y).unwrap();
+        let surfaces = scene.bind_materials(&models, &camera, &aged).unwrap();
         let gltf = [(0usize, tex)];
         let a =
             render_direct(&world, &camera, &lights, Shading::Layered(&surfaces), 16, 3).unwrap();

@@ -1,14 +1,14 @@
 //! Scale and memory: time and peak memory of the pipeline on a 1M-triangle mesh and on a
 //! 4096x4096 map, and render and bake throughput per thread count.
 //!
-//! `cargo bench -p patina-ref-tracer --bench scale` alone runs a small smoke version of every
+//! `cargo bench -p patina-cli --bench scale` alone runs a small smoke version of every
 //! case (seconds, for CI-like checks that the code paths work). The figures come from:
 //!
 //! ```text
-//! PATINA_SCALE=mesh    cargo bench -p patina-ref-tracer --bench scale   # 1.3M triangles
-//! PATINA_SCALE=map     cargo bench -p patina-ref-tracer --bench scale   # 4096x4096 maps
-//! PATINA_SCALE=threads cargo bench -p patina-ref-tracer --bench scale   # 1 and 2 threads
-//! PATINA_SCALE=atlas   cargo bench -p patina-ref-tracer --bench scale   # 1.5M-triangle atlas
+//! PATINA_SCALE=mesh    cargo bench -p patina-cli --bench scale   # 1.3M triangles
+//! PATINA_SCALE=map     cargo bench -p patina-cli --bench scale   # 4096x4096 maps
+//! PATINA_SCALE=threads cargo bench -p patina-cli --bench scale   # 1 and 2 threads
+//! PATINA_SCALE=atlas   cargo bench -p patina-cli --bench scale   # 1.5M-triangle atlas
 //! ```
 //!
 //! - `mesh`: `examples/scenes/statue.toml` with its statue (Maria, 20,662 triangles) split by
@@ -39,11 +39,12 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::Vec3;
+use patina_cli::pipeline;
 use patina_maps::{GeomMaps, LayerMaps, TILE_SIZE};
 use patina_ref_tracer::bake::no_progress;
 use patina_ref_tracer::geometry::{AtlasOptions, Mesh};
-use patina_ref_tracer::pipeline::{self, AgedMaps};
 use patina_ref_tracer::render::RenderSettings;
+use patina_ref_tracer::scene::AgedMaps;
 use patina_ref_tracer::scene::{BakedGeometry, Scene, Shape};
 
 fn main() {
@@ -282,7 +283,7 @@ fn bake_and_age(
             .map_err(|e| e.to_string())
     })?;
     let aged = stage("age 20 years", || {
-        pipeline::age(scene, &baked, 20.0).map_err(|e| e.to_string())
+        scene.age(&baked, 20.0).map_err(|e| e.to_string())
     })?;
     report_maps(&baked, &aged);
     Ok((baked, aged))
@@ -380,17 +381,22 @@ fn mesh_case(levels: u32, map: usize, rays: u32, size: u32, spp: u32) -> Result<
     let (_, aged) = bake_and_age(&scene, &world)?;
     let camera = scene.camera.camera().map_err(|e| e.to_string())?;
     stage("render", || {
-        let materials =
-            pipeline::surface_materials(&scene, &camera, &aged).map_err(|e| e.to_string())?;
-        let (_, stats) = pipeline::render_scene(
-            &scene,
-            &world,
-            &camera,
-            &materials,
-            RenderSettings { spp, seed: 1 },
-            &no_progress,
-        )
-        .map_err(|e| e.to_string())?;
+        let materials = scene
+            .surface_materials(&camera, &aged)
+            .map_err(|e| e.to_string())?;
+        let (_, stats) = scene
+            .render_image(
+                &world,
+                &camera,
+                &materials,
+                RenderSettings {
+                    spp,
+                    seed: 1,
+                    ..scene.render
+                },
+                &no_progress,
+            )
+            .map_err(|e| e.to_string())?;
         println!("    {} rays", stats.rays);
         Ok(())
     })
@@ -450,18 +456,22 @@ fn threads_case(
             .install(|| pipeline::bake_timed(&scene, &world, &no_progress))
             .map_err(|e| e.to_string())?;
         let bake_s = t0.elapsed().as_secs_f64();
-        let aged = pipeline::age(&scene, &baked, 20.0).map_err(|e| e.to_string())?;
-        let materials =
-            pipeline::surface_materials(&scene, &camera, &aged).map_err(|e| e.to_string())?;
+        let aged = scene.age(&baked, 20.0).map_err(|e| e.to_string())?;
+        let materials = scene
+            .surface_materials(&camera, &aged)
+            .map_err(|e| e.to_string())?;
         let t1 = Instant::now();
         let (film, stats) = pool
             .install(|| {
-                pipeline::render_scene(
-                    &scene,
+                scene.render_image(
                     &world,
                     &camera,
                     &materials,
-                    RenderSettings { spp, seed: 1 },
+                    RenderSettings {
+                        spp,
+                        seed: 1,
+                        ..scene.render
+                    },
                     &no_progress,
                 )
             })

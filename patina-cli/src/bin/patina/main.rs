@@ -19,13 +19,14 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-mod cli_maps;
+mod maps;
 
+use patina_cli::pipeline::{self, StageTiming};
+use patina_cli::progress::StageBars;
 use patina_ref_tracer::error::{Error, Result};
-use patina_ref_tracer::pipeline::{self, AgedMaps, StageTiming};
-use patina_ref_tracer::progress::StageBars;
+use patina_ref_tracer::limits::check_years;
 use patina_ref_tracer::render::{RenderSettings, RenderStats};
-use patina_ref_tracer::scene::{self, Scene};
+use patina_ref_tracer::scene::{self, AgedMaps, Scene};
 
 #[derive(Parser)]
 #[command(
@@ -90,7 +91,7 @@ enum Command {
     /// Map files one step at a time: bake, grow, op, convert (EXR <-> 24-bit RGB), show.
     Maps {
         #[command(subcommand)]
-        command: cli_maps::MapsCommand,
+        command: maps::MapsCommand,
     },
     /// Export the aged objects as binary glTF 2.0 with metallic-roughness textures fitted per
     /// texel (one material variant per age), plus the fit residual per texel as EXRs.
@@ -167,9 +168,9 @@ fn create_dir(dir: &Path) -> Result<()> {
 fn run(command: Command) -> Result<()> {
     match command {
         Command::Maps {
-            command: cli_maps::MapsCommand::Bake { scene, output },
+            command: maps::MapsCommand::Bake { scene, output },
         } => run(Command::Bake { scene, output }),
-        Command::Maps { command } => cli_maps::run(command),
+        Command::Maps { command } => maps::run(command),
         Command::Bake { scene, output } => {
             let mut s = Scene::load(&scene)?;
             // Refuse before creating anything if the bake would write no maps.
@@ -177,7 +178,7 @@ fn run(command: Command) -> Result<()> {
             let out = output.unwrap_or_else(|| default_output(&scene));
             create_dir(&out)?;
             // Meshes without UVs get an atlas; it is written beside the maps baked over it.
-            let atlased = pipeline::generate_missing_uvs(&mut s)?;
+            let atlased = s.generate_missing_uvs()?;
             pipeline::write_atlas_meshes(&s, &atlased, &out)?;
             let world = s.build_world();
             let bars = StageBars::new();
@@ -200,10 +201,10 @@ fn run(command: Command) -> Result<()> {
             }
             let spp = spp.unwrap_or(s.render.spp);
             if let Some(y) = years {
-                scene::check_years(&[y]).map_err(|m| Error::invalid("--years", m))?;
+                check_years(&[y]).map_err(|m| Error::invalid("--years", m))?;
             }
             if years.is_some() {
-                pipeline::generate_missing_uvs(&mut s)?;
+                s.generate_missing_uvs()?;
             }
             let out = output.unwrap_or_else(|| default_output(&scene).with_extension("png"));
             let (png, exr) = image_paths(&out)?;
@@ -219,17 +220,14 @@ fn run(command: Command) -> Result<()> {
                     let (baked, stage) =
                         pipeline::bake_timed(&s, &world, &|d, t| bars.update("bake", d, t))?;
                     stages.push(stage);
-                    pipeline::age(&s, &baked, y)?
+                    s.age(&baked, y)?
                 }
                 None => AgedMaps::None,
             };
-            let materials = pipeline::surface_materials(&s, &camera, &aged)?;
-            let settings = RenderSettings {
-                spp,
-                seed: s.render.seed,
-            };
+            let materials = s.surface_materials(&camera, &aged)?;
+            let settings = RenderSettings { spp, ..s.render };
             let (film, stats) =
-                pipeline::render_scene(&s, &world, &camera, &materials, settings, &|d, t| {
+                s.render_image(&world, &camera, &materials, settings, &|d, t| {
                     bars.update("render", d, t)
                 })?;
             warn_dropped(&stats);
@@ -264,7 +262,7 @@ fn run(command: Command) -> Result<()> {
                 }
             }
             if let Some(y) = years {
-                scene::check_years(&y).map_err(|m| Error::invalid("--years", m))?;
+                check_years(&y).map_err(|m| Error::invalid("--years", m))?;
                 aging.years = y;
             }
             if let Some(e) = environment {
@@ -313,7 +311,7 @@ fn run(command: Command) -> Result<()> {
         } => {
             let mut s = Scene::load(&scene)?;
             // Scanned meshes rarely have UVs: give them an atlas, as `age` does.
-            pipeline::generate_missing_uvs(&mut s)?;
+            s.generate_missing_uvs()?;
             let years = match years {
                 Some(y) => y,
                 None => s
@@ -327,9 +325,8 @@ fn run(command: Command) -> Result<()> {
                 create_dir(dir)?;
             }
             let bars = StageBars::new();
-            let report = patina_ref_tracer::export::export_glb(&s, &years, &out, &|l, d, t| {
-                bars.update(l, d, t)
-            })?;
+            let report =
+                patina_cli::export::export_glb(&s, &years, &out, &|l, d, t| bars.update(l, d, t))?;
             for f in &report.fits {
                 println!(
                     "{} at {} y: fit residual (relative RMS radiance) mean {:.4}, p95 {:.4}, \

@@ -7,9 +7,9 @@
 
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use patina_ref_tracer::error::{Error, Result};
 
-use super::film::write_rgb8_png;
+use patina_ref_tracer::render::film::write_rgb8_png;
 
 /// Glyphs of the 5x7 font, one string of 7 rows of 5 columns each ('#' = ink).
 fn glyph(c: char) -> [&'static str; 7] {

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glam::Vec3;
-use patina_ref_tracer::export::export_glb;
-use patina_ref_tracer::gltf_render::{render_direct, Shading};
-use patina_ref_tracer::{pipeline, Scene};
+use patina_cli::export::export_glb;
+use patina_cli::gltf_render::{render_direct, Shading};
+use patina_ref_tracer::Scene;
 
 /// The statue's mean colour in the browser within 12 % (of the brightest channel) of Patina's.
 /// What may differ: three.js's direct diffuse is `c (1 - metallic) / π` without the glTF
@@ -32,14 +32,14 @@ fn linear(v: u8) -> f32 {
 #[test]
 #[ignore = "needs node, tools/gltf/node_modules and chromium; run by .ci/run"]
 fn three_js_in_chromium_matches_patina() {
-    let scene_path = root().join("patina-ref-tracer/tests/data/statue_browser.toml");
+    let scene_path = root().join("patina-cli/tests/data/statue_browser.toml");
     let scene = Scene::load(&scene_path).unwrap();
     let dir = std::env::temp_dir().join(format!("patina-browser-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let cam = &scene.camera;
     let patina_lights = match scene.lights.as_slice() {
-        [patina_ref_tracer::scene::Light::Directional {
+        [patina_ref_tracer::render::Light::Directional {
             direction,
             irradiance,
         }] => (*direction, *irradiance),
@@ -63,7 +63,7 @@ fn three_js_in_chromium_matches_patina() {
     let camera = cam.camera().unwrap();
     let lights = scene.lights.clone();
     let baked = scene.bake_geometry(&world, &|_, _| {}).unwrap();
-    let models = pipeline::material_models(&scene).unwrap();
+    let models = scene.material_models().unwrap();
     let (w, h) = (camera.width() as usize, camera.height() as usize);
     let mut sheet = image::RgbImage::new((2 * w) as u32, (3 * h) as u32);
     for (row, years) in [0.0f32, 20.0, 100.0].into_iter().enumerate() {
@@ -84,8 +84,8 @@ fn three_js_in_chromium_matches_patina() {
         let img = image::open(&shot).unwrap().to_rgb8();
         assert_eq!((img.width() as usize, img.height() as usize), (w, h));
 
-        let aged = pipeline::age(&scene, &baked, years).unwrap();
-        let surfaces = pipeline::bind_materials(&scene, &models, &camera, &aged).unwrap();
+        let aged = scene.age(&baked, years).unwrap();
+        let surfaces = scene.bind_materials(&models, &camera, &aged).unwrap();
         let reference =
             render_direct(&world, &camera, &lights, Shading::Layered(&surfaces), 0, 1).unwrap();
         let (mut sp, mut sb, mut n) = (Vec3::ZERO, Vec3::ZERO, 0usize);

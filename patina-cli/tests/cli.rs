@@ -9,8 +9,9 @@ fn patina() -> Command {
 }
 
 fn data(name: &str) -> PathBuf {
+    // The tracer's test scene and mesh, shared with its own tests.
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
+        .join("../patina-ref-tracer/tests/data")
         .join(name)
 }
 
@@ -43,10 +44,17 @@ fn age_bakes_ages_renders_and_reports_timings() {
         "contact_sheet.png",
         "geometry_quad.exr",
         "geometry_quad_incline.png",
-        "thickness_object0_3y.exr",
+        "thickness_quad_3y.exr",
     ] {
         assert!(out.join(f).is_file(), "missing {f}; stdout: {stdout}");
     }
+    // Thickness maps are named after the object, as geometry maps are; the index name of
+    // earlier releases still reads the same map.
+    let legacy = std::fs::read(out.join("thickness_object0_3y.exr")).unwrap();
+    assert_eq!(
+        legacy,
+        std::fs::read(out.join("thickness_quad_3y.exr")).unwrap()
+    );
     // The closing line of timings names every stage with rays, seconds and Mrays/s.
     let last = stdout.lines().last().unwrap_or_default();
     for stage in ["bake:", "age:", "render:", "Mrays/s"] {

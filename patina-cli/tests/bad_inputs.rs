@@ -7,15 +7,17 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use patina_ref_tracer::scene::{Scene, MAX_PIXELS, MAX_RAYS, MAX_SAMPLES};
+use patina_ref_tracer::limits::{MAX_PIXELS, MAX_RAYS, MAX_SAMPLES};
+use patina_ref_tracer::scene::Scene;
 
 fn patina() -> Command {
     Command::new(env!("CARGO_BIN_EXE_patina"))
 }
 
 fn data(name: &str) -> PathBuf {
+    // The tracer's test scene and mesh, shared with its own tests.
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
+        .join("../patina-ref-tracer/tests/data")
         .join(name)
 }
 
