@@ -7,7 +7,9 @@
 //!
 //! - [`patina_core`]: `no_std` Kubelka-Munk optics and the layered BSDF (`eval`/`sample`/`pdf`).
 //! - [`patina_maps`]: thickness maps, growth generators, operators, aging by environment, map files.
-//! - [`patina_ref_tracer`]: the reference renderer (meshes, BVH, baking, path tracer, `patina` CLI).
+//! - [`patina_ref_tracer`]: the reference renderer (scenes, meshes, BVH, baking, path tracer).
+//!
+//! The `patina` command and its age-and-render pipeline are the crate `patina-cli`.
 //!
 //! With the `bsdf-crate` feature, also `bsdf_crate`: the crate `patina-bsdf`, the layered BSDF
 //! behind the `bsdf` crate's trait (hosts that want only that depend on `patina-bsdf`).

@@ -412,15 +412,17 @@ fn map_case(map: usize, rays: u32) -> Result<(), String> {
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let written = stage("export EXR maps", || {
         pipeline::write_geometry(&baked, &scene, &dir).map_err(|e| e.to_string())?;
-        pipeline::write_aged(&aged, &dir, "20y").map_err(|e| e.to_string())?;
-        let mut bytes = 0;
+        pipeline::write_aged(&aged, &scene, &dir, "20y").map_err(|e| e.to_string())?;
+        // Each file once: the thickness maps' legacy names are hard links to the same data.
+        let mut files = HashMap::new();
         for e in std::fs::read_dir(&dir).map_err(|e| e.to_string())? {
-            bytes += e
-                .map_err(|e| e.to_string())?
-                .metadata()
-                .map_or(0, |m| m.len());
+            let m = e.map_err(|e| e.to_string())?.metadata();
+            if let Ok(m) = m {
+                use std::os::unix::fs::MetadataExt;
+                files.insert(m.ino(), m.len());
+            }
         }
-        Ok(bytes)
+        Ok(files.values().sum::<u64>())
     });
     let _ = std::fs::remove_dir_all(&dir);
     println!("    {:.1} MiB written", written? as f64 / (1 << 20) as f64);
