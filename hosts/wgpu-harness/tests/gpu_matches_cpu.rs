@@ -14,8 +14,7 @@
 //! (the sampler's only built-ins), allowed 2e-4; their value and density are then compared
 //! with the CPU's at the GPU's direction.
 
-#[path = "common/gpu.rs"]
-mod gpu;
+use patina_wgpu_harness as gpu;
 
 use glam::{Vec2, Vec3};
 use patina_core::bsdf::{

@@ -146,7 +146,7 @@ fn layout_matches_the_packer() {
 fn the_readme_shader_snippet_validates() {
     // The README shows a host shader inside a Rust raw string; the doc test only builds the
     // string, so validate the WGSL in it here.
-    let readme = include_str!("../../README.md");
+    let readme = include_str!("../../../README.md");
     let section = readme
         .split("### On the GPU")
         .nth(1)

@@ -1,12 +1,22 @@
 //! A minimal wgpu compute harness shared by the tests and the example: one device, one
 //! compute pipeline, read-only storage inputs at bindings 0..n, one read-write output at n.
+//!
+//! This crate lives in the `hosts/` workspace, apart from the root one, so that only it compiles
+//! wgpu and naga. Its tests compare patina-wgsl's WGSL BSDF on a Vulkan device with
+//! patina-core on the CPU (`tests/gpu_matches_cpu.rs`) and validate the WGSL with naga
+//! (`tests/naga_validate.rs`); `examples/gpu_spheres.rs` renders with it.
+
+#![warn(missing_docs)]
 
 use std::sync::mpsc;
 
 /// A device and queue on the first Vulkan adapter.
 pub struct Gpu {
+    /// The logical device, with the adapter's own limits.
     pub device: wgpu::Device,
+    /// The device's queue.
     pub queue: wgpu::Queue,
+    /// The adapter's name, type and backend.
     pub info: wgpu::AdapterInfo,
 }
 
@@ -21,7 +31,6 @@ pub fn gpu(what: &str) -> Option<Gpu> {
         power_preference: wgpu::PowerPreference::HighPerformance,
         force_fallback_adapter: false,
         compatible_surface: None,
-        apply_limit_buckets: false,
     }));
     let adapter = match adapter {
         Ok(a) => a,
@@ -156,7 +165,7 @@ impl Gpu {
         rx.recv()
             .expect("map callback dropped")
             .expect("mapping the output buffer failed");
-        let bytes = slice.get_mapped_range().expect("mapped range").to_vec();
+        let bytes = slice.get_mapped_range().to_vec();
         staging.unmap();
         bytes
     }

@@ -4,15 +4,14 @@
 //! the GPU image as a PNG and prints the difference from the CPU reference.
 //!
 //! ```text
-//! cargo run -p patina-wgsl --example gpu_spheres --release -- [out.png] [--bench SECONDS]
+//! cd hosts && cargo run -p patina-wgpu-harness --example gpu_spheres --release -- [out.png] [--bench SECONDS]
 //! ```
 //!
 //! `--bench` also measures throughput: BSDF evaluations per second (`eval`, `pdf` and `sample`
 //! each count as one) of a kernel that draws random materials, thicknesses and directions.
 //! On Mesa's lavapipe this is a CPU driver, so the figure says nothing about a real GPU.
 
-#[path = "../tests/common/gpu.rs"]
-mod gpu;
+use patina_wgpu_harness as gpu;
 
 use std::time::Instant;
 
