@@ -103,9 +103,17 @@ impl Film {
         use exr::prelude::*;
         let (w, h) = (self.width as usize, self.height as usize);
         let pixels = &self.pixels;
+        // RLE in 64x64 tiles, as the `exr` crate's default, but with the tiles in increasing
+        // order: its default order is whichever compression thread finishes first, so the same
+        // image gave different bytes from run to run.
+        let encoding = Encoding {
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        };
         write_atomically(path, |tmp| {
-            let image = Image::from_channels(
+            let image = Image::from_encoded_channels(
                 (w, h),
+                encoding,
                 SpecificChannels::rgb(|pos: Vec2<usize>| {
                     let p = pixels[pos.y() * w + pos.x()];
                     (p.x, p.y, p.z)
@@ -198,6 +206,27 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
             .collect();
         assert!(leftovers.is_empty());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn the_same_film_writes_the_same_exr_bytes() {
+        let dir = std::env::temp_dir().join(format!("patina-film-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // Big enough for many tiles, so that compression runs on several threads.
+        let (w, h) = (300u32, 200u32);
+        let pixels = (0..w * h)
+            .map(|i| Vec3::new((i % 97) as f32, (i % 13) as f32 * 0.1, (i / w) as f32))
+            .collect();
+        let film = Film::from_pixels(w, h, pixels).unwrap();
+        let bytes: Vec<Vec<u8>> = (0..3)
+            .map(|k| {
+                let path = dir.join(format!("f{k}.exr"));
+                film.write_exr(&path).unwrap();
+                std::fs::read(&path).unwrap()
+            })
+            .collect();
+        assert!(bytes.windows(2).all(|b| b[0] == b[1]));
         std::fs::remove_dir_all(&dir).ok();
     }
 
