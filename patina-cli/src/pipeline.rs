@@ -18,19 +18,20 @@ use patina_ref_tracer::scene::{AgedLayers, AgedMaps, BakedGeometry, Environment,
 use crate::animation::write_rgb8_gif;
 use crate::sheet::contact_sheet;
 
-/// Writes the meshes of `objects` (those [`Scene::generate_missing_uvs`] gave an atlas) as
-/// `atlas_<object name>.obj` under `out`, so that the texture-space maps written beside them
-/// can be used with the UVs they were baked for.
-pub fn write_atlas_meshes(scene: &Scene, objects: &[usize], out: &Path) -> Result<Vec<PathBuf>> {
-    let mut written = Vec::new();
-    for &i in objects {
-        if let Some(Shape::Mesh(mesh)) = scene.objects.get(i).map(|o| &o.shape) {
-            let path = out.join(format!("atlas_{}.obj", scene.objects[i].name));
-            mesh.write_obj(&path)?;
-            written.push(path);
-        }
-    }
-    Ok(written)
+/// Progress of a long pipeline: `(stage label, done, total)`, called from worker threads.
+pub type PipelineProgress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
+
+/// What [`age_and_render`] wrote and how long it took.
+#[derive(Clone, Debug)]
+pub struct AgingReport {
+    /// One PNG per age (an EXR beside each).
+    pub frames: Vec<PathBuf>,
+    /// The labelled contact sheet.
+    pub contact_sheet: PathBuf,
+    /// The frames as a looping animated GIF, oldest last (`aging.gif`).
+    pub animation: PathBuf,
+    /// Timings of the bake, aging and render stages.
+    pub stages: Vec<StageTiming>,
 }
 
 /// Wall-clock time and rays of one pipeline stage.
@@ -63,22 +64,6 @@ impl StageTiming {
             .join("; ")
     }
 }
-
-/// What [`age_and_render`] wrote and how long it took.
-#[derive(Clone, Debug)]
-pub struct AgingReport {
-    /// One PNG per age (an EXR beside each).
-    pub frames: Vec<PathBuf>,
-    /// The labelled contact sheet.
-    pub contact_sheet: PathBuf,
-    /// The frames as a looping animated GIF, oldest last (`aging.gif`).
-    pub animation: PathBuf,
-    /// Timings of the bake, aging and render stages.
-    pub stages: Vec<StageTiming>,
-}
-
-/// Progress of a long pipeline: `(stage label, done, total)`, called from worker threads.
-pub type PipelineProgress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
 
 /// Bakes once, then ages and renders every age of the scene's `[aging]` table, writing under
 /// `out`: the geometry maps (EXR and false-colour PNGs), per age the thickness maps (EXR) and
@@ -204,14 +189,6 @@ pub fn age_and_render(
     })
 }
 
-fn env_label(e: Environment) -> &'static str {
-    match e {
-        Environment::Urban => "URBAN",
-        Environment::Marine => "MARINE",
-        Environment::Rural => "RURAL",
-    }
-}
-
 /// [`Scene::bake_geometry`] with its timing; the ray count is exposure rays per baked point
 /// (covered pixels in screen space; chart texels in texture space, whose gutters cost none).
 pub fn bake_timed(
@@ -232,21 +209,19 @@ pub fn bake_timed(
     ))
 }
 
-/// `5` for 5.0, `2.5` for 2.5.
-#[must_use]
-pub fn years_label(y: f32) -> String {
-    if y.fract() == 0.0 {
-        format!("{y:.0}")
-    } else {
-        format!("{y}")
+/// Writes the meshes of `objects` (those [`Scene::generate_missing_uvs`] gave an atlas) as
+/// `atlas_<object name>.obj` under `out`, so that the texture-space maps written beside them
+/// can be used with the UVs they were baked for.
+pub fn write_atlas_meshes(scene: &Scene, objects: &[usize], out: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for &i in objects {
+        if let Some(Shape::Mesh(mesh)) = scene.objects.get(i).map(|o| &o.shape) {
+            let path = out.join(format!("atlas_{}.obj", scene.objects[i].name));
+            mesh.write_obj(&path)?;
+            written.push(path);
+        }
     }
-}
-
-fn maps_error(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Write {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
-    }
+    Ok(written)
 }
 
 /// Writes baked geometry maps under `out` (EXR plus false-colour incline/exposure PNGs).
@@ -325,4 +300,29 @@ fn link_legacy_name(file: &Path, legacy: &Path) -> Result<()> {
             source,
         }
     })
+}
+
+/// `5` for 5.0, `2.5` for 2.5.
+#[must_use]
+pub fn years_label(y: f32) -> String {
+    if y.fract() == 0.0 {
+        format!("{y:.0}")
+    } else {
+        format!("{y}")
+    }
+}
+
+fn env_label(e: Environment) -> &'static str {
+    match e {
+        Environment::Urban => "URBAN",
+        Environment::Marine => "MARINE",
+        Environment::Rural => "RURAL",
+    }
+}
+
+fn maps_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Write {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    }
 }

@@ -22,7 +22,7 @@ use crate::render::{
 };
 
 impl From<Coupling> for SpecularCoupling {
-    /// The `patina_core` coupling the scene's names.
+    /// The `patina_core` coupling of the scene file's name for it.
     fn from(c: Coupling) -> Self {
         match c {
             Coupling::Physical => SpecularCoupling::Physical,
@@ -34,16 +34,14 @@ impl From<Coupling> for SpecularCoupling {
 }
 
 impl Scene {
-    /// The `patina_core` model of every scene material, in `scene.materials` order: presets looked
+    /// The `patina_core` model of every scene material, in `self.materials` order: presets looked
     /// up and validated, albedo tables built (the costly, age-independent part of binding).
     pub fn material_models(&self) -> Result<Vec<LayeredMaterial<Vec3>>> {
-        let scene = self;
-        scene
-            .materials
+        self.materials
             .iter()
             .map(|named| {
                 let fail = |field: &str, message: String| {
-                    material_error(scene, &named.name, field, message)
+                    material_error(self, &named.name, field, message)
                 };
                 let (substrate, layers, coupling_model, field) = match &named.material {
                     Material::Diffuse { albedo } => (
@@ -124,12 +122,11 @@ impl Scene {
         camera: &Camera,
         aged: &AgedMaps,
     ) -> Result<Vec<SurfaceMaterial>> {
-        let scene = self;
-        let mut out = Vec::with_capacity(scene.objects.len());
+        let mut out = Vec::with_capacity(self.objects.len());
         // EXR thickness maps are read once even when several objects share them.
         let mut loaded: Vec<(std::path::PathBuf, Arc<LayerMaps>, Vec<String>)> = Vec::new();
-        for (index, object) in scene.objects.iter().enumerate() {
-            let (named, model) = scene
+        for (index, object) in self.objects.iter().enumerate() {
+            let (named, model) = self
                 .materials
                 .get(object.material)
                 .zip(models.get(object.material))
@@ -140,7 +137,7 @@ impl Scene {
                     )
                 })?;
             let fail =
-                |field: &str, message: String| material_error(scene, &named.name, field, message);
+                |field: &str, message: String| material_error(self, &named.name, field, message);
             let Material::Layered(l) = &named.material else {
                 out.push(SurfaceMaterial::bare(model.clone()));
                 continue;
