@@ -1,0 +1,302 @@
+//! The layered BSDF as a renderer calls it: every call reads its material, thicknesses,
+//! directions and random numbers from memory, at a different shading point each time.
+//!
+//! A stream of 1024 shading points over eight materials is drawn once from a hash. The
+//! materials are the four couplings of copper / cuprite / brochantite, a 4-layer stack, copper
+//! under cuprite alone, copper under cuprite and atacamite, and brochantite on a white diffuser.
+//! A quarter of the layers at a point are absent (thickness 0), as on a half-aged surface. So
+//! nothing is a compile-time constant, the materials' tables are loads, and the branches see a
+//! renderer's variety.
+//!
+//! Each timed sample is 1024 calls, once over the whole stream, so a sample's mean is the
+//! stream's mean and the median over samples is stable.
+//!
+//! `bsdf.rs` and `km.rs` time one fixed material at fixed thicknesses, which lets the compiler
+//! keep the material in registers. Compare a kernel's figure here with its figure there to see
+//! what that costs.
+//!
+//! ```text
+//! cargo bench -p patina-core --bench varying
+//! ```
+
+use divan::black_box;
+use glam::{Vec2, Vec3};
+use patina_core::bsdf::{LayeredBsdf, LayeredMaterial, SpecularCoupling, Substrate};
+use patina_core::km::{Km, Optics};
+use patina_core::materials;
+
+fn main() {
+    divan::main();
+}
+
+/// Shading points in the stream (a power of two: the index wraps with a mask). The benches'
+/// `sample_size` is this number.
+const POINTS: usize = 1024;
+
+/// One shading point: which material, its layer thicknesses (µm, bottom first), the directions
+/// in the local frame and the sample's random numbers.
+#[derive(Clone, Copy)]
+struct Point {
+    material: usize,
+    thickness: [f32; 4],
+    wo: Vec3,
+    wi: Vec3,
+    lobe_u: f32,
+    u: Vec2,
+}
+
+/// A uniform number in `[0, 1)` from `(i, k)`: SplitMix64's finaliser over both.
+fn hash01(i: usize, k: usize) -> f32 {
+    let mut z = (i as u64) << 8 | k as u64;
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// A direction in the upper hemisphere from two uniform numbers (up to 85° from the normal).
+fn direction(a: f32, b: f32) -> Vec3 {
+    let theta = a * 85f32.to_radians();
+    let phi = b * core::f32::consts::TAU;
+    Vec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
+}
+
+/// The stream, for materials of `layers[m]` layers each.
+fn points(layers: &[usize]) -> Vec<Point> {
+    (0..POINTS)
+        .map(|i| {
+            let material = (hash01(i, 0) * layers.len() as f32) as usize;
+            // Cuprite up to 2 µm at the bottom; the layers above it up to 40 µm.
+            let thickness = core::array::from_fn(|l| {
+                let absent = hash01(i, 10 + l) < 0.25;
+                let scale = if l == 0 { 2.0 } else { 40.0 };
+                if l >= layers[material] || absent {
+                    0.0
+                } else {
+                    scale * hash01(i, 20 + l)
+                }
+            });
+            Point {
+                material,
+                thickness,
+                wo: direction(hash01(i, 1), hash01(i, 2)),
+                wi: direction(hash01(i, 3), hash01(i, 4)),
+                lobe_u: hash01(i, 5),
+                u: Vec2::new(hash01(i, 6), hash01(i, 7)),
+            }
+        })
+        .collect()
+}
+
+/// The eight layered materials, and how many layers each has.
+fn layered() -> (Vec<LayeredMaterial<Vec3>>, Vec<usize>) {
+    let copper = materials::copper().substrate();
+    let (cuprite, brochantite) = (
+        materials::cuprite().layer(),
+        materials::brochantite().layer(),
+    );
+    let mut out = Vec::new();
+    for c in [
+        SpecularCoupling::DorseyHanrahan,
+        SpecularCoupling::Pharr,
+        SpecularCoupling::RatioSquared,
+        SpecularCoupling::Physical,
+    ] {
+        out.push(LayeredMaterial::new(copper, &[cuprite, brochantite], c));
+    }
+    let physical = SpecularCoupling::Physical;
+    out.push(LayeredMaterial::new(
+        copper,
+        &[
+            cuprite,
+            materials::antlerite().layer(),
+            brochantite,
+            materials::black_crust().layer(),
+        ],
+        physical,
+    ));
+    out.push(LayeredMaterial::new(copper, &[cuprite], physical));
+    out.push(LayeredMaterial::new(
+        copper,
+        &[cuprite, materials::atacamite().layer()],
+        physical,
+    ));
+    out.push(LayeredMaterial::new(
+        Substrate::diffuse([1.0, 1.0, 1.0]),
+        &[brochantite],
+        physical,
+    ));
+    let materials: Vec<_> = out.into_iter().map(Result::unwrap).collect();
+    let layers = materials.iter().map(LayeredMaterial::layer_count).collect();
+    (materials, layers)
+}
+
+/// Bare copper at four roughnesses (GGX alpha 0.05 to 0.6), no layers.
+fn bare_copper() -> Vec<LayeredMaterial<Vec3>> {
+    let copper = materials::copper();
+    [0.05, 0.15, 0.3, 0.6]
+        .into_iter()
+        .map(|alpha| {
+            let substrate = Substrate::Conductor {
+                eta: copper.eta,
+                k: copper.k,
+                alpha,
+            };
+            LayeredMaterial::new(substrate, &[], SpecularCoupling::Physical).unwrap()
+        })
+        .collect()
+}
+
+/// One BSDF per point of the stream, as a renderer holds the BSDF of the hit it is shading.
+fn bsdfs<'a>(
+    materials: &'a [LayeredMaterial<Vec3>],
+    points: &[Point],
+) -> Vec<LayeredBsdf<'a, Vec3>> {
+    points
+        .iter()
+        .map(|p| materials[p.material].at(&p.thickness))
+        .collect()
+}
+
+/// The KM fold of three layers over a substrate, with the layers' K and S, the substrate and
+/// the thicknesses of each call read from memory (eight stacks, 1024 thickness triples).
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn km_stack3_rgb(b: divan::Bencher) {
+    let stacks: Vec<[Km<Vec3>; 3]> = (0..8)
+        .map(|m| {
+            core::array::from_fn(|l| {
+                let k = Vec3::new(
+                    0.01 + 30.0 * hash01(m, 30 + l),
+                    0.01 + 30.0 * hash01(m, 40 + l),
+                    0.01 + 30.0 * hash01(m, 50 + l),
+                );
+                Km::new(k, Vec3::splat(0.1 + hash01(m, 60 + l))).unwrap()
+            })
+        })
+        .collect();
+    let substrates: Vec<Optics<Vec3>> = (0..8)
+        .map(|m| Optics::opaque(Vec3::splat(0.3 + 0.6 * hash01(m, 70))))
+        .collect();
+    let pts = points(&[3; 8]);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        let (layers, d) = (&black_box(&stacks)[p.material], p.thickness);
+        Optics::stack(
+            black_box(&substrates)[p.material],
+            [
+                layers[0].optics(d[0]),
+                layers[1].optics(d[1]),
+                layers[2].optics(d[2]),
+            ],
+        )
+    });
+}
+
+/// `at()`: the BSDF of a shading point from its material and thicknesses.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn at(b: divan::Bencher) {
+    let (materials, layers) = layered();
+    let pts = points(&layers);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        // The whole BSDF goes to black_box, so no part of `at()`'s work can be dropped.
+        black_box(black_box(&materials)[p.material].at(&p.thickness))
+    });
+}
+
+/// `eval` of the point's BSDF (built beforehand, as a renderer has it from `at()`).
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn eval(b: divan::Bencher) {
+    let (materials, layers) = layered();
+    let pts = points(&layers);
+    let bsdfs = bsdfs(&materials, &pts);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        black_box(&bsdfs)[i].eval(p.wo, p.wi)
+    });
+}
+
+/// `pdf` of the point's BSDF.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn pdf(b: divan::Bencher) {
+    let (materials, layers) = layered();
+    let pts = points(&layers);
+    let bsdfs = bsdfs(&materials, &pts);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        black_box(&bsdfs)[i].pdf(p.wo, p.wi)
+    });
+}
+
+/// `sample` of the point's BSDF.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn sample(b: divan::Bencher) {
+    let (materials, layers) = layered();
+    let pts = points(&layers);
+    let bsdfs = bsdfs(&materials, &pts);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        black_box(&bsdfs)[i].sample(p.wo, p.lobe_u, p.u)
+    });
+}
+
+/// What a path tracer pays per hit for the BSDF with next-event estimation and MIS: `at()`,
+/// then `eval` and `pdf` towards the light, then `sample` for the next bounce.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn at_eval_pdf_sample(b: divan::Bencher) {
+    let (materials, layers) = layered();
+    let pts = points(&layers);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        let bsdf = black_box(&materials)[p.material].at(&p.thickness);
+        let f = bsdf.eval(p.wo, p.wi);
+        let pdf = bsdf.pdf(p.wo, p.wi);
+        let s = bsdf.sample(p.wo, p.lobe_u, p.u);
+        (f, pdf, s)
+    });
+}
+
+/// `eval` of bare copper at a roughness drawn per point.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn bare_copper_eval(b: divan::Bencher) {
+    let materials = bare_copper();
+    let pts = points(&[0; 4]);
+    let bsdfs = bsdfs(&materials, &pts);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        black_box(&bsdfs)[i].eval(p.wo, p.wi)
+    });
+}
+
+/// `sample` of bare copper at a roughness drawn per point.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn bare_copper_sample(b: divan::Bencher) {
+    let materials = bare_copper();
+    let pts = points(&[0; 4]);
+    let bsdfs = bsdfs(&materials, &pts);
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & (POINTS - 1);
+        let p = &black_box(&pts)[i];
+        black_box(&bsdfs)[i].sample(p.wo, p.lobe_u, p.u)
+    });
+}
