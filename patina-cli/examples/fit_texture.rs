@@ -2,7 +2,7 @@
 //! earlier and 30 years later.
 //!
 //! ```text
-//! cargo run --release --example fit_texture [TEXTURE.png|.exr]
+//! cargo run --release -p patina-cli --example fit_texture [TEXTURE.png|.exr]
 //! ```
 //!
 //! Without an argument it paints its own texture first (`out/fit_texture/painted_copper.png`):
