@@ -17,6 +17,7 @@ use patina_gltf::ResidualStats;
 
 use crate::pipeline::{self, PipelineProgress, StageTiming};
 use patina_ref_tracer::error::{Error, Result};
+use patina_ref_tracer::limits::check_years;
 use patina_ref_tracer::scene::{BakeSpace, BakedGeometry, Scene};
 
 /// The fit residual of one object at one age.
@@ -73,12 +74,7 @@ pub fn export_glb(
     out: &Path,
     progress: PipelineProgress<'_>,
 ) -> Result<ExportReport> {
-    let aging = scene.aging.as_ref().ok_or_else(|| {
-        Error::invalid(
-            "aging",
-            format!("{} has no [aging] table", scene.path.display()),
-        )
-    })?;
+    let aging = scene.aging_table()?;
     if aging.space != BakeSpace::Texture {
         return Err(Error::invalid(
             "aging.space",
@@ -92,12 +88,7 @@ pub fn export_glb(
     if years.is_empty() {
         return Err(Error::invalid("years", "no ages given".to_string()));
     }
-    if let Some(bad) = years.iter().find(|y| !(y.is_finite() && **y >= 0.0)) {
-        return Err(Error::invalid(
-            "years",
-            format!("ages must be finite and >= 0, got {bad}"),
-        ));
-    }
+    check_years(years).map_err(|m| Error::invalid("years", m))?;
     let objects = scene.aged_mesh_objects();
     if objects.is_empty() {
         return Err(Error::invalid(

@@ -12,7 +12,9 @@ use std::time::Instant;
 use patina_maps::GeomMaps;
 use patina_ref_tracer::bake::Progress;
 use patina_ref_tracer::error::{Error, Result};
+use patina_ref_tracer::files::{write_atomically, write_error};
 use patina_ref_tracer::geometry::World;
+use patina_ref_tracer::limits::check_years;
 use patina_ref_tracer::scene::{AgedLayers, AgedMaps, BakedGeometry, Environment, Scene, Shape};
 
 use crate::animation::write_rgb8_gif;
@@ -74,18 +76,8 @@ pub fn age_and_render(
     credit: &str,
     progress: PipelineProgress<'_>,
 ) -> Result<AgingReport> {
-    let aging = scene.aging.as_ref().ok_or_else(|| {
-        Error::invalid(
-            "aging",
-            format!("{} has no [aging] table", scene.path.display()),
-        )
-    })?;
-    if let Some(bad) = aging.years.iter().find(|y| !(y.is_finite() && **y >= 0.0)) {
-        return Err(Error::invalid(
-            "years",
-            format!("ages must be finite and >= 0, got {bad}"),
-        ));
-    }
+    let aging = scene.aging_table()?;
+    check_years(&aging.years).map_err(|m| Error::invalid("years", m))?;
     std::fs::create_dir_all(out).map_err(|source| Error::CreateDir {
         path: out.to_path_buf(),
         source,
@@ -283,22 +275,12 @@ pub fn write_aged(aged: &AgedMaps, scene: &Scene, out: &Path, tag: &str) -> Resu
 }
 
 /// Makes `legacy` name the same file as `file`: a hard link (a copy where hard links fail),
-/// put in place by a rename so that an old file under that name is replaced whole.
+/// written atomically, so that an old file under that name is replaced whole.
 fn link_legacy_name(file: &Path, legacy: &Path) -> Result<()> {
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(legacy.file_name().unwrap_or_default());
-    tmp_name.push(format!(".tmp-{}", std::process::id()));
-    let tmp = legacy.with_file_name(tmp_name);
-    let _ = std::fs::remove_file(&tmp);
-    let linked = std::fs::hard_link(file, &tmp)
-        .or_else(|_| std::fs::copy(file, &tmp).map(drop))
-        .and_then(|()| std::fs::rename(&tmp, legacy));
-    linked.map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::Write {
-            path: legacy.to_path_buf(),
-            source,
-        }
+    write_atomically(legacy, |tmp| {
+        std::fs::hard_link(file, tmp)
+            .or_else(|_| std::fs::copy(file, tmp).map(drop))
+            .map_err(|e| write_error(legacy, format!("linking to {}: {e}", file.display())))
     })
 }
 

@@ -213,45 +213,43 @@ fn at(b: divan::Bencher) {
     });
 }
 
-/// `eval` of the point's BSDF (built beforehand, as a renderer has it from `at()`).
-#[divan::bench(sample_size = 1024, sample_count = 200)]
-fn eval(b: divan::Bencher) {
-    let (materials, layers) = layered();
-    let pts = points(&layers);
-    let bsdfs = bsdfs(&materials, &pts);
+/// Times `kernel` on the BSDF of each point of the stream in turn, the BSDFs built beforehand
+/// (as a renderer has the BSDF of its hit from `at()`).
+fn bench_kernel<R>(
+    b: divan::Bencher,
+    materials: &[LayeredMaterial<Vec3>],
+    layers: &[usize],
+    kernel: impl Fn(&LayeredBsdf<'_, Vec3>, &Point) -> R,
+) {
+    let pts = points(layers);
+    let bsdfs = bsdfs(materials, &pts);
     let mut i = 0usize;
     b.bench_local(|| {
         i = (i + 1) & (POINTS - 1);
-        let p = &black_box(&pts)[i];
-        black_box(&bsdfs)[i].eval(p.wo, p.wi)
+        kernel(&black_box(&bsdfs)[i], &black_box(&pts)[i])
     });
+}
+
+/// `eval` of the point's BSDF.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn eval(b: divan::Bencher) {
+    let (materials, layers) = layered();
+    bench_kernel(b, &materials, &layers, |bsdf, p| bsdf.eval(p.wo, p.wi));
 }
 
 /// `pdf` of the point's BSDF.
 #[divan::bench(sample_size = 1024, sample_count = 200)]
 fn pdf(b: divan::Bencher) {
     let (materials, layers) = layered();
-    let pts = points(&layers);
-    let bsdfs = bsdfs(&materials, &pts);
-    let mut i = 0usize;
-    b.bench_local(|| {
-        i = (i + 1) & (POINTS - 1);
-        let p = &black_box(&pts)[i];
-        black_box(&bsdfs)[i].pdf(p.wo, p.wi)
-    });
+    bench_kernel(b, &materials, &layers, |bsdf, p| bsdf.pdf(p.wo, p.wi));
 }
 
 /// `sample` of the point's BSDF.
 #[divan::bench(sample_size = 1024, sample_count = 200)]
 fn sample(b: divan::Bencher) {
     let (materials, layers) = layered();
-    let pts = points(&layers);
-    let bsdfs = bsdfs(&materials, &pts);
-    let mut i = 0usize;
-    b.bench_local(|| {
-        i = (i + 1) & (POINTS - 1);
-        let p = &black_box(&pts)[i];
-        black_box(&bsdfs)[i].sample(p.wo, p.lobe_u, p.u)
+    bench_kernel(b, &materials, &layers, |bsdf, p| {
+        bsdf.sample(p.wo, p.lobe_u, p.u)
     });
 }
 
@@ -276,27 +274,13 @@ fn at_eval_pdf_sample(b: divan::Bencher) {
 /// `eval` of bare copper at a roughness drawn per point.
 #[divan::bench(sample_size = 1024, sample_count = 200)]
 fn bare_copper_eval(b: divan::Bencher) {
-    let materials = bare_copper();
-    let pts = points(&[0; 4]);
-    let bsdfs = bsdfs(&materials, &pts);
-    let mut i = 0usize;
-    b.bench_local(|| {
-        i = (i + 1) & (POINTS - 1);
-        let p = &black_box(&pts)[i];
-        black_box(&bsdfs)[i].eval(p.wo, p.wi)
-    });
+    bench_kernel(b, &bare_copper(), &[0; 4], |bsdf, p| bsdf.eval(p.wo, p.wi));
 }
 
 /// `sample` of bare copper at a roughness drawn per point.
 #[divan::bench(sample_size = 1024, sample_count = 200)]
 fn bare_copper_sample(b: divan::Bencher) {
-    let materials = bare_copper();
-    let pts = points(&[0; 4]);
-    let bsdfs = bsdfs(&materials, &pts);
-    let mut i = 0usize;
-    b.bench_local(|| {
-        i = (i + 1) & (POINTS - 1);
-        let p = &black_box(&pts)[i];
-        black_box(&bsdfs)[i].sample(p.wo, p.lobe_u, p.u)
+    bench_kernel(b, &bare_copper(), &[0; 4], |bsdf, p| {
+        bsdf.sample(p.wo, p.lobe_u, p.u)
     });
 }

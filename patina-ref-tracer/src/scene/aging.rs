@@ -120,10 +120,7 @@ impl Scene {
     /// Grows the layer maps of age `years` from the baked geometry: the environment preset (if
     /// any) to that age, then the growth program (if any).
     pub fn age(&self, baked: &BakedGeometry, years: f32) -> Result<AgedMaps> {
-        let aging = self
-            .aging
-            .as_ref()
-            .ok_or_else(|| Error::invalid("aging", "the scene has no [aging] table"))?;
+        let aging = self.aging_table()?;
         let grow = |geom: &GeomMaps| -> Result<AgedLayers> {
             let start = match aging.environment {
                 Some(e) => e

@@ -331,6 +331,16 @@ impl Scene {
             .collect()
     }
 
+    /// The `[aging]` table, or an error naming the scene file that has none.
+    pub fn aging_table(&self) -> Result<&Aging> {
+        self.aging.as_ref().ok_or_else(|| {
+            Error::invalid(
+                "aging",
+                format!("{} has no [aging] table", self.path.display()),
+            )
+        })
+    }
+
     /// The most path segments (camera and bounce rays) a render with `spp` samples per pixel
     /// traces: pixels x spp x (max_depth + 1), saturating.
     #[must_use]
@@ -453,10 +463,7 @@ impl Scene {
         world: &World,
         progress: Progress<'_>,
     ) -> Result<(BakedGeometry, u64)> {
-        let aging = self
-            .aging
-            .as_ref()
-            .ok_or_else(|| Error::invalid("aging", "the scene has no [aging] table".to_string()))?;
+        let aging = self.aging_table()?;
         let options = aging.bake_options();
         match aging.space {
             BakeSpace::Screen => {
