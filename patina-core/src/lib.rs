@@ -46,6 +46,7 @@ pub mod bsdf;
 pub mod km;
 pub mod materials;
 mod math;
+pub mod optics;
 pub mod saunderson;
 pub mod spectrum;
 

@@ -53,7 +53,8 @@ use crate::bsdf::Substrate;
 use crate::bsdf::{BsdfError, Fresnel, Interface, Layer, LayeredMaterial, Lobe, SpecularCoupling};
 use crate::km::Km;
 
-/// A corrosion product with a layer preset: the names of [`NAMES`] other than `"copper"`.
+/// A corrosion product the aging model grows: the names of [`NAMES`] other than `"copper"` and
+/// `"malachite"`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Mineral {
     /// [`cuprite`], Cu₂O: brown-red to brown-black, the first layer, next to the metal.
@@ -210,79 +211,115 @@ pub enum Preset {
 }
 
 /// Every preset name [`by_name`] knows.
-pub const NAMES: [&str; 6] = [
+pub const NAMES: [&str; 7] = [
     "copper",
     "cuprite",
     "brochantite",
     "antlerite",
     "atacamite",
     "black_crust",
+    "malachite",
 ];
 
 /// Copper metal.
 ///
-/// - `eta = (0.2004, 0.9240, 1.1022)`, `k = (3.9129, 2.4528, 2.1422)`: Palik's copper data
-///   integrated to RGB, as tabulated by the Tungsten renderer (docs/reference.md §4); normal-incidence
-///   reflectance (0.952, 0.620, 0.511).
+/// - `eta = (0.2367, 1.045, 1.297)`, `k = (3.513, 2.626, 2.363)`: Johnson & Christy's copper
+///   (Phys. Rev. B 6, 4370, 1972; [`optics::measured::copper_johnson_christy`]) fitted per
+///   channel to its spectrally integrated Fresnel curve ([`optics::derive::fit_conductor`]:
+///   CIE 1931 observer under D65 to linear sRGB; exact at normal incidence, within 0.006 at
+///   every angle). Normal-incidence reflectance (0.932, 0.623, 0.522).
+/// - Why not McPeak et al. (2015), the smoother modern film: its red reflectance integrates to
+///   1.05, outside the sRGB gamut (copper's orange is more saturated than the sRGB red
+///   primary), which a Fresnel factor cannot reach; spectral hosts can use it directly.
 /// - `alpha = 0.15`: stand-in for a clean but not mirror-polished statue surface.
+///
+/// [`optics::measured::copper_johnson_christy`]: crate::optics::measured::copper_johnson_christy
+/// [`optics::derive::fit_conductor`]: crate::optics::derive::fit_conductor
 #[must_use]
 pub fn copper() -> ConductorPreset {
     ConductorPreset {
         name: "copper",
-        eta: Vec3::new(0.2004, 0.9240, 1.1022),
-        k: Vec3::new(3.9129, 2.4528, 2.1422),
+        eta: Vec3::new(0.2367, 1.045, 1.297),
+        k: Vec3::new(3.513, 2.626, 2.363),
         alpha: 0.15,
     }
 }
 
-/// Cuprite, Cu₂O: the brown-red to brown-black first layer, next to the metal, as it grows in
-/// the weather: a porous, polycrystalline film, not a polished crystal.
+/// Cuprite, Cu₂O: the brown-black first layer, next to the metal.
 ///
-/// Dense Cu₂O has `n + ik = (3.549 + 0.113i, 2.952 + 0.195i, 2.737 + 0.600i)` at 650/550/450 nm
-/// (Palik's data integrated to RGB, as tabulated by the Tungsten renderer). A smooth interface of
-/// that index reflects a quarter of all light, the same at every wavelength: under diffuse light
-/// 0.8 µm of it over copper came out a neutral grey, `(0.235, 0.233, 0.232)` linear (CIELAB
-/// L* 55, a* 0, b* 0), where every description of naturally tarnished copper says brown-black
-/// (Leygraf et al., Corrosion Science 157, 2019) or black (FitzGerald et al., Corrosion Science 48,
-/// 2006). Cross-sections of atmospheric patinas show a layered structure "with numerous voids
-/// throughout" (Franey & Davis, Corrosion Science 27, 1987) and fragmented cuprite and brochantite
-/// layers (Chang et al., Materials 10, 2017), so the film is modelled as Cu₂O with voids, mixed
-/// by Bruggeman's effective-medium rule, `f (1 - ε) / (1 + 2ε) + (1 - f) (ε_Cu₂O - ε) / (ε_Cu₂O +
-/// 2ε) = 0`, with void fraction `f = 0.5`. **`f` is calibrated, not measured**: none of those
-/// papers gives a porosity; 0.5 is the value at which the film's colour under diffuse light
-/// reads brown (see `tests/colour_literature.rs`), and both the index and the absorption below
-/// follow from it, so there is one free number, not two.
+/// Both coefficients come from measurements, through [`optics::derive::km_from_reflectance`]:
 ///
-/// - Effective index: `n + ik = (2.175 + 0.0512i, 1.905 + 0.0880i, 1.808 + 0.2706i)`; the
-///   interface uses the green value, `n = 1.905` (F0 = 0.097, against 0.244 for dense Cu₂O).
-/// - `K = (1.98, 4.02, 15.1)` per µm: `K ≈ 2α`, `α = 4πk/λ` of the effective medium at
-///   650/550/450 nm = (0.990, 2.01, 7.56) per µm (docs/reference.md §4 derives the dense
-///   values, `K = (4.4, 8.9, 34)`, the same way).
-/// - `S = 2` per µm: stand-in (S comes from grains and voids and is not fixed by the index; 0.5
-///   was used for a compact oxide). It is the smallest round value for which already 0.6 µm
-///   over copper, the low end of Leygraf's 0.8 ± 0.2 µm for the full brown-black, is within
-///   about 5% of `R_inf` (5.0% in red; 0.8 µm: 1.2%); smaller S would be darker (S = 1.5:
-///   45°:0° L* 34 instead of 36) but leave copper showing through at 0.6 µm (9% in red).
+/// - Absorption from Cu₂O's `n, k` (Palik's handbook, visible part from Karlsson et al.,
+///   Physica Scripta 25, 826, 1982; [`optics::measured::cuprite_nk`]): `K(λ) = 2 · 4πk/λ`, the
+///   absorption of diffuse flux.
+/// - The opaque layer's reflectance `R∞(λ)` from powdered natural cuprite (USGS Spectral
+///   Library 7, Cuprite HS127.3B, 74-250 µm grains; [`optics::measured::cuprite_usgs_hs127_3b`]):
+///   0.036-0.041 across the visible, CIELAB L* 23, the near-black that Leygraf et al.
+///   (Corrosion Science 157, 2019) call brown-black for 0.8 ± 0.2 µm of cuprite on copper.
+/// - So `S(λ) = 2 R∞ K / (1 - R∞)²`: the scattering is *assumed* to be whatever makes the
+///   measured absorption and the measured darkness agree (the report's `R∞` inversion solved
+///   for `S`). The powder's `R∞` stands in for the film's: USGS has no film, and grain size
+///   moves a powder's lightness, not its hue (data/optics/README.md).
+/// - Per channel, `R∞ = (0.04149, 0.03786, 0.03658)` exactly (a thick layer shows the measured
+///   colour) and `S` such that the 70 nm layer at which luminance transmittance is one half
+///   transmits the spectrally integrated amount: `K = (3.111, 10.20, 41.39)`,
+///   `S = (0.2809, 0.8346, 3.263)` per µm. Red light crosses the film most easily, so thin
+///   tarnish over copper is red-brown; over copper, 0.8 µm is within 1% of `R∞` in green
+///   and blue and 10% in red, 1 µm within 3%.
+/// - The top interface is dense Cu₂O, `n = 3.087`: the index whose normal-incidence reflectance
+///   is the film's luminance-integrated one (0.261, from the same `n, k`). A glossy cuprite
+///   surface mirrors a quarter of the light (docs/reference.md §3: 0.24-0.31), so with the
+///   mirror reflection included no coupling can read darker than L* ≈ 57 under diffuse light;
+///   with it excluded (45°:0°) the film is as dark as the measured powder (see
+///   `tests/colour_literature.rs`).
 /// - GGX `alpha = 0.2`: stand-in; the thin film follows the metal's own roughness.
 ///
-/// A caveat on the red channel: ellipsometric absorption of cuprite at the red end of the
-/// spectrum is "inconsistent with the observed transparency of the crystals" (Roberts & Rastall,
-/// Mineralogical Magazine 42, 1978, who ascribe it to a thin CuO surface film), and averaging `k`
-/// over the red band, across Cu₂O's absorption edge near 600 nm, overstates the band's absorption
-/// too; no visible-range Cu₂O table could be retrieved to redo the integration, so `K` keeps the
-/// Tungsten values' ratio and the film may be less red than real tarnish.
-///
-/// Measured colours (CIELAB or reflectance spectra) of tarnish films of known thickness were not
-/// found in the literature searched; the colour tests therefore hold the presets to the colour
-/// *names* those papers use, placed in CIELAB by the ISCC-NBS colour-name centroids.
+/// [`optics::derive::km_from_reflectance`]: crate::optics::derive::km_from_reflectance
+/// [`optics::measured::cuprite_nk`]: crate::optics::measured::cuprite_nk
+/// [`optics::measured::cuprite_usgs_hs127_3b`]: crate::optics::measured::cuprite_usgs_hs127_3b
 #[must_use]
 pub fn cuprite() -> LayerPreset {
     LayerPreset {
         name: "cuprite",
-        km: Km::new_unchecked(Vec3::new(1.98, 4.02, 15.1), Vec3::splat(2.0)),
+        km: Km::new_unchecked(
+            Vec3::new(3.111, 10.20, 41.39),
+            Vec3::new(0.2809, 0.8346, 3.263),
+        ),
         interface: Interface {
             lobe: Lobe::Ggx { alpha: 0.2 },
-            fresnel: Fresnel::Dielectric { ior: 1.905 },
+            fresnel: Fresnel::Dielectric { ior: 3.087 },
+        },
+    }
+}
+
+/// Malachite, Cu₂CO₃(OH)₂: the green of buried bronzes and some sheltered patinas; the one
+/// green whose colour is measured (USGS Spectral Library 7, Malachite HS254.3B, 74-250 µm
+/// grains, Bisbee, Arizona; [`optics::measured::malachite_usgs_hs254_3b`]).
+///
+/// - Seen colour: that spectrum under D65 in linear sRGB, (0.1509, 0.2529, 0.1867), CIELAB
+///   (54.7, -14.3, 6.3). `Ē = 0.1441`, `k2 = 0.7566` for `n = 1.875`, so `R∞` =
+///   (0.4219, 0.5817, 0.4854) inside the surface.
+/// - Fit as the other greens (module docs): `S = (0.1910, 0.3085, 0.2317)`,
+///   `K = (0.07562, 0.04640, 0.06322)` per µm (no absorption data for malachite was found, so
+///   the hiding rule stands in for it).
+/// - `n = 1.875` (n_β, Handbook of Mineralogy).
+/// - GGX `alpha = 0.35`: stand-in for a crystalline crust.
+///
+/// Not a [`Mineral`]: the aging model grows the atmospheric sequence (cuprite, then
+/// brochantite, antlerite or atacamite); malachite is a preset for scenes and fits.
+///
+/// [`optics::measured::malachite_usgs_hs254_3b`]: crate::optics::measured::malachite_usgs_hs254_3b
+#[must_use]
+pub fn malachite() -> LayerPreset {
+    LayerPreset {
+        name: "malachite",
+        km: Km::new_unchecked(
+            Vec3::new(0.07562, 0.04640, 0.06322),
+            Vec3::new(0.1910, 0.3085, 0.2317),
+        ),
+        interface: Interface {
+            lobe: Lobe::Ggx { alpha: 0.35 },
+            fresnel: Fresnel::Dielectric { ior: 1.875 },
         },
     }
 }
@@ -391,6 +428,7 @@ pub fn by_name(name: &str) -> Option<Preset> {
         "antlerite" => Preset::Layer(antlerite()),
         "atacamite" => Preset::Layer(atacamite()),
         "black_crust" => Preset::Layer(black_crust()),
+        "malachite" => Preset::Layer(malachite()),
         _ => return None,
     })
 }
@@ -483,86 +521,71 @@ mod tests {
         let cuprite = cuprite().km;
         let r_inf = cuprite.r_inf();
         let r08 = cuprite.optics(0.8).over(cu).r;
-        // Already at 0.6 µm, the low end of 0.8 ± 0.2 µm (what fixes the preset's S).
+        // Reached by the upper end of 0.8 ± 0.2 µm, not yet at the lower end (red, where
+        // Cu₂O absorbs least, still shows the copper there).
+        let r10 = cuprite.optics(1.0).over(cu).r;
         let r06 = cuprite.optics(0.6).over(cu).r;
         for c in 0..3 {
-            assert!((r06[c] / r_inf[c] - 1.0).abs() < 0.055, "0.6 µm {c}: {r06}");
             assert!(
-                (r08[c] / r_inf[c] - 1.0).abs() < 0.05,
-                "channel {c}: {} vs {}",
-                r08[c],
-                r_inf[c]
+                (r10[c] / r_inf[c] - 1.0).abs() < 0.05,
+                "1 µm {c}: {r10} vs {r_inf}"
             );
         }
-        // A tenth of a micrometre is visibly less dark: the copper still shows through.
+        assert!(r06.x > 1.2 * r_inf.x, "0.6 µm: {r06} vs {r_inf}");
+        // A tenth of a micrometre is visibly less dark, and red: the copper shows through
+        // where Cu₂O absorbs least.
         let r01 = cuprite.optics(0.1).over(cu).r;
-        assert!(r01.x > 2.0 * r08.x && r01.y > 1.5 * r08.y, "{r01} vs {r08}");
-        // ... and what leaves through the top surface (Saunderson's escape, k2 from the f64
-        // Fresnel equations) is dark and warm: red above green above blue.
-        let Fresnel::Dielectric { ior } = super::cuprite().interface.fresnel else {
-            panic!("cuprite: dielectric interface expected");
-        };
-        let n = f64::from(ior);
-        let k2 = 1.0 - (1.0 - hemispherical_fresnel(n)) / (n * n);
-        let seen = r08.to_array().map(|r| {
-            let r = f64::from(r);
-            (1.0 - k2) * r / (1.0 - k2 * r)
-        });
-        // (How dark, and which colour name it reads as, is tests/colour_literature.rs's part.)
-        assert!(
-            seen[0] < 0.1 && seen[0] > 1.5 * seen[1] && seen[1] > 1.5 * seen[2],
-            "{seen:?}"
-        );
+        assert!(r01.x > 3.0 * r08.x && r01.x > 2.0 * r01.y, "{r01} vs {r08}");
     }
 
-    /// Bruggeman's effective permittivity of a two-phase mix: void fraction `f` in a host of
-    /// permittivity `eps` (complex, as `(re, im)`), the root of
-    /// `f (1 - e) / (1 + 2e) + (1 - f) (eps - e) / (eps + 2e) = 0` with positive real part.
-    fn bruggeman(eps: (f64, f64), f: f64) -> (f64, f64) {
-        // 2e² - b e - eps = 0, b = (3f - 1) + (2 - 3f) eps.
-        let b = (
-            3.0 * f - 1.0 + (2.0 - 3.0 * f) * eps.0,
-            (2.0 - 3.0 * f) * eps.1,
-        );
-        let disc = (
-            b.0 * b.0 - b.1 * b.1 + 8.0 * eps.0,
-            2.0 * b.0 * b.1 + 8.0 * eps.1,
-        );
-        let sq = csqrt(disc);
-        ((b.0 + sq.0) / 4.0, (b.1 + sq.1) / 4.0)
-    }
-
-    fn csqrt(z: (f64, f64)) -> (f64, f64) {
-        let m = (z.0 * z.0 + z.1 * z.1).sqrt();
-        let re = ((m + z.0) / 2.0).sqrt();
-        let im = ((m - z.0) / 2.0).sqrt().copysign(z.1);
-        (re, im)
+    /// Relative agreement to the presets' four significant digits.
+    fn assert_rounded(got: Vec3, want: Vec3, what: &str) {
+        for c in 0..3 {
+            assert!(
+                (got[c] / want[c] - 1.0).abs() < 1e-3,
+                "{what} channel {c}: preset {got}, derived {want}"
+            );
+        }
     }
 
     #[test]
-    fn cuprite_is_dense_cu2o_with_half_voids_by_bruggeman() {
-        // Dense Cu₂O (Palik via Tungsten) at 650/550/450 nm, mixed with 50% voids.
-        let dense = [(3.549, 0.113), (2.952, 0.195), (2.737, 0.600)];
-        let lambda = [0.65, 0.55, 0.45];
+    fn cuprite_is_derived_from_measured_data() {
+        let nk = crate::optics::measured::cuprite_nk();
+        let fit = crate::optics::derive::km_from_reflectance(
+            &crate::optics::measured::cuprite_usgs_hs127_3b(),
+            &nk.km_absorption_per_um(),
+        )
+        .unwrap();
         let p = cuprite();
-        for c in 0..3 {
-            let (n, k) = dense[c];
-            let e = bruggeman((n * n - k * k, 2.0 * n * k), 0.5);
-            let (n_eff, k_eff) = csqrt(e);
-            // K = 2α = 2 · 4πk/λ for diffuse flux, to the preset's rounding.
-            let want_k = 2.0 * 4.0 * core::f64::consts::PI * k_eff / lambda[c];
-            let got = f64::from(p.km.k()[c]);
-            assert!(
-                (got / want_k - 1.0).abs() < 5e-3,
-                "K {c}: {got} vs {want_k}"
-            );
-            if c == 1 {
-                let Fresnel::Dielectric { ior } = p.interface.fresnel else {
-                    panic!("dielectric expected");
-                };
-                assert!((f64::from(ior) - n_eff).abs() < 1e-3, "{ior} vs {n_eff}");
-            }
-        }
+        assert_rounded(p.km.k(), fit.km.k(), "cuprite K");
+        assert_rounded(p.km.s(), fit.km.s(), "cuprite S");
+        assert!(
+            (fit.reference_um - 0.070).abs() < 0.001,
+            "{}",
+            fit.reference_um
+        );
+        // The interface: the index of the film's luminance-integrated normal reflectance.
+        let f0: crate::optics::Bands = core::array::from_fn(|i| {
+            let (n, k) = (nk.n[i], nk.k[i]);
+            ((n - 1.0) * (n - 1.0) + k * k) / ((n + 1.0) * (n + 1.0) + k * k)
+        });
+        let y = crate::optics::cie::xyz(&f0)[1] as f32;
+        let Fresnel::Dielectric { ior } = p.interface.fresnel else {
+            panic!("cuprite: dielectric interface expected");
+        };
+        assert!((ior - fresnel::f0_to_ior(y)).abs() < 1e-3, "{ior} vs {y}");
+    }
+
+    #[test]
+    fn copper_is_fitted_to_johnson_and_christy() {
+        let fit = crate::optics::derive::fit_conductor(
+            &crate::optics::measured::copper_johnson_christy(),
+        )
+        .unwrap();
+        let c = copper();
+        assert_rounded(c.eta, fit.eta, "copper eta");
+        assert_rounded(c.k, fit.k, "copper k");
+        assert!(fit.max_error < 0.006, "{}", fit.max_error);
     }
 
     #[test]
@@ -577,7 +600,7 @@ mod tests {
             let r12 = green.km.optics(12.0).over(below).r;
             for c in 0..3 {
                 // 2%, or 0.003 absolute where R_inf is small (atacamite's red, 0.075: there
-                // 0.003 is about one 8-bit sRGB step), over the porous cuprite's brown.
+                // 0.003 is about one 8-bit sRGB step), over the cuprite.
                 assert!(
                     (r12[c] / r_inf[c] - 1.0).abs() < 0.02 || (r12[c] - r_inf[c]).abs() < 0.003,
                     "{} channel {c}: {} vs {}",
@@ -611,10 +634,13 @@ mod tests {
 
     #[test]
     fn green_fits_reproduce_their_target_colours() {
-        for (p, srgb) in [
-            (brochantite(), [0.18, 0.50, 0.42]),
-            (antlerite(), [0.20, 0.45, 0.30]),
-            (atacamite(), [0.15, 0.52, 0.45]),
+        let malachite_seen =
+            crate::optics::cie::to_srgb(&crate::optics::measured::malachite_usgs_hs254_3b());
+        for (p, linear) in [
+            (brochantite(), [0.18, 0.50, 0.42].map(srgb_to_linear)),
+            (antlerite(), [0.20, 0.45, 0.30].map(srgb_to_linear)),
+            (atacamite(), [0.15, 0.52, 0.45].map(srgb_to_linear)),
+            (malachite(), malachite_seen.to_array()),
         ] {
             let r_inf = p.km.r_inf();
             let Fresnel::Dielectric { ior } = p.interface.fresnel else {
@@ -623,7 +649,7 @@ mod tests {
             let n = f64::from(ior);
             let k2 = 1.0 - (1.0 - hemispherical_fresnel(n)) / (n * n);
             for c in 0..3 {
-                let want = f64::from(srgb_to_linear(srgb[c]));
+                let want = f64::from(linear[c]);
                 // The colour seen through the top surface (Saunderson's escape).
                 let r = f64::from(r_inf[c]);
                 let seen = (1.0 - k2) * r / (1.0 - k2 * r);
@@ -646,23 +672,26 @@ mod tests {
 
     #[test]
     fn copper_fresnel_matches_engine_tables() {
-        // docs/reference.md §4: engine tables give F0 = (0.955, 0.637, 0.538); Palik-derived 0.952/0.620/0.511.
+        // Johnson & Christy's F0 integrated under D65 by an independent numpy script
+        // (tools/optics/check_optics.py recomputes it in CI with colour-science):
+        // (0.9318, 0.6227, 0.5223). docs/reference.md §4: engine tables give F0 = (0.955,
+        // 0.637, 0.538), Palik-derived (0.952, 0.620, 0.511).
         let c = copper();
         let f0 = fresnel::conductor(1.0, c.eta, c.k);
-        assert!((f0 - Vec3::new(0.952, 0.620, 0.511)).abs().max_element() < 2e-3);
+        assert!((f0 - Vec3::new(0.9318, 0.6227, 0.5223)).abs().max_element() < 1e-3);
         assert!((f0 - Vec3::new(0.955, 0.637, 0.538)).abs().max_element() < 0.03);
     }
 
     #[test]
     fn mineral_interfaces_have_the_reference_reflectance() {
         // docs/reference.md §3: F0 about 0.07-0.10 for the basic copper salts, 0.24-0.31 for dense
-        // cuprite; the porous film's effective index (see `cuprite`) brings it to the salts' range.
+        // cuprite.
         let f0 = |p: LayerPreset| match p.interface.fresnel {
             Fresnel::Dielectric { ior } => fresnel::ior_to_f0(ior),
             Fresnel::Schlick { f0 } => f0,
         };
-        assert!((0.09..=0.10).contains(&f0(cuprite())), "{}", f0(cuprite()));
-        for p in [brochantite(), antlerite(), atacamite()] {
+        assert!((0.24..=0.31).contains(&f0(cuprite())), "{}", f0(cuprite()));
+        for p in [brochantite(), antlerite(), atacamite(), malachite()] {
             assert!((0.07..=0.10).contains(&f0(p)), "{}: {}", p.name, f0(p));
         }
     }

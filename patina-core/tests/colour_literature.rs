@@ -13,8 +13,13 @@
 //!   2480-2509, abstract: "thin patinas containing predominantly cuprite were **black**"; thick
 //!   ones with little iron green (brochantite outer layer).
 //!
-//! Neither gives a measured colour (CIELAB, or a reflectance spectrum) of a film of known
-//! thickness, and none was found elsewhere in the sources searched (conservation-science and
+//! - USGS Spectral Library 7 (Kokaly et al. 2017): measured reflectance of powdered cuprite
+//!   (HS127.3B, CIELAB L* 23, nearly neutral) and malachite (HS254.3B), which the cuprite and
+//!   malachite presets are derived from (`patina_core::optics`); the tests below hold the thick
+//!   layers to those measured colours.
+//!
+//! None gives a measured colour of a *film* of known thickness, and none was found elsewhere
+//! in the sources searched (conservation-science and
 //! corrosion papers on copper roofs and bronzes; refractiveindex.info's Cu₂O entry, Querry 1985,
 //! covers only 2.5-56 µm). So the tests hold the presets to those colour *names*, placed in
 //! CIELAB by the ISCC-NBS colour-name system: the 267 centroid colours of Kelly & Judd, "Color:
@@ -41,7 +46,7 @@
 //! here.
 
 use glam::Vec3;
-use patina_core::bsdf::{Fresnel, Interface, Layer, LayeredMaterial, Lobe, Substrate};
+use patina_core::bsdf::{Layer, LayeredMaterial, Substrate};
 use patina_core::km::Km;
 use patina_core::materials::{self, copper_under, Mineral};
 use patina_core::SpecularCoupling;
@@ -545,28 +550,73 @@ fn quadrature_is_exact_for_a_white_lambertian() {
     assert!(r.iter().all(|c| (c - 1.0).abs() < 1e-5), "{r:?}");
 }
 
+/// The same stack with its top layer's body made black (absorbing, not scattering): what is
+/// left is the top surface's mirror reflection, the "specular component" of CIE 15's de:8°
+/// geometry, which an instrument's gloss trap removes.
+fn mirror_only(mat_layers: &[Layer<Vec3>], coupling: SpecularCoupling) -> LayeredMaterial<Vec3> {
+    let mut layers = mat_layers.to_vec();
+    let top = layers.last_mut().expect("a layer");
+    top.km = Km::new(Vec3::splat(1e4), Vec3::ZERO).unwrap();
+    LayeredMaterial::new(materials::copper().substrate(), &layers, coupling).unwrap()
+}
+
+/// CIE 15's de:8° (diffuse light, specular component excluded) and 45°:0° with the top
+/// surface's mirror lobe subtracted, as (geometry, linear RGB, CIELAB, ISCC-NBS name, ΔE00).
+fn seen_specular_excluded(
+    layers: &[Layer<Vec3>],
+    coupling: SpecularCoupling,
+    d: &[f32],
+) -> Vec<(&'static str, [f64; 3], Lab, &'static str, f64)> {
+    let mat = LayeredMaterial::new(materials::copper().substrate(), layers, coupling).unwrap();
+    let mirror = mirror_only(layers, coupling);
+    let (all, gloss) = (mat.at(d), mirror.at(d));
+    let theta = 8f64.to_radians();
+    let minus = |a: [f64; 3], b: [f64; 3]| [0, 1, 2].map(|c| a[c] - b[c]);
+    [
+        (
+            "de:8",
+            minus(
+                diffuse_light_reflectance(&all, theta),
+                diffuse_light_reflectance(&gloss, theta),
+            ),
+        ),
+        (
+            "45/0",
+            minus(reflectance_45_0(&all), reflectance_45_0(&gloss)),
+        ),
+    ]
+    .into_iter()
+    .map(|(g, rgb)| {
+        let l = lab(rgb);
+        let (name, de) = iscc_name(l);
+        (g, rgb, l, name, de)
+    })
+    .collect()
+}
+
 #[test]
-fn tarnish_reads_brown_under_diffuse_light() {
+fn tarnish_reads_brown_black_without_its_gloss() {
     // Leygraf et al. 2019: brown-black, fully attained at 0.8 ± 0.2 µm of cuprite;
-    // FitzGerald et al. 2006: thin, mostly-cuprite patinas are black. ISCC-NBS hue noun brown
-    // or black, in both geometries; the hue warm (a*, b* > 0) as brown is. Physical coupling
-    // only: the three historical couplings have no escape through the top surface (their
-    // diffuse term is the Kubelka-Munk reflectance inside the film), so they show the film's
-    // brighter inner colour; `legacy_couplings_show_the_inner_colour` below says what they give.
-    for coupling in [SpecularCoupling::Physical] {
-        let mat = copper_under(&[Mineral::Cuprite], coupling).unwrap();
+    // FitzGerald et al. 2006: thin, mostly-cuprite patinas are black. The measured powder
+    // (USGS HS127.3B) is L* 23 with a* ≈ b* ≈ 1. Specular component excluded (the film is
+    // glossy, see `glossy_cuprite_mirrors_a_quarter_of_diffuse_light`), in every coupling:
+    // L* ≤ 35, the hue between red and yellow (0° < h < 90°), and the ISCC-NBS hue noun
+    // brown or black.
+    for coupling in COUPLINGS {
         for d in [0.8f32, 1.0] {
-            for (geometry, rgb, l, name, de) in seen(&mat, &[d]) {
+            let layers = [Mineral::Cuprite.layer()];
+            for (geometry, rgb, l, name, de) in seen_specular_excluded(&layers, coupling, &[d]) {
                 eprintln!(
-                    "{coupling:?} cuprite {d} µm {geometry}: rgb {rgb:.3?} Lab {l:.1?} '{name}' ({de:.1})"
+                    "{coupling:?} cuprite {d} µm {geometry}: rgb {rgb:.4?} Lab {l:.1?} '{name}' ({de:.1})"
+                );
+                let h = l[2].atan2(l[1]).to_degrees();
+                assert!(
+                    l[0] <= 35.0 && h > 0.0 && h < 90.0,
+                    "{coupling:?} {d} µm {geometry}: Lab {l:.1?}, hue {h:.0}°"
                 );
                 assert!(
                     matches!(hue_noun(name), "brown" | "black"),
                     "{coupling:?} {d} µm {geometry}: reads '{name}' (Lab {l:.1?})"
-                );
-                assert!(
-                    l[1] > 0.0 && l[2] > 0.0,
-                    "{coupling:?} {d} µm {geometry}: {l:.1?}"
                 );
             }
         }
@@ -574,47 +624,76 @@ fn tarnish_reads_brown_under_diffuse_light() {
 }
 
 #[test]
-fn legacy_couplings_show_the_inner_colour() {
-    // Without the top-surface escape the seen diffuse colour is the film's inner Kubelka-Munk
-    // reflectance, brighter than through the surface: still warm (brown to yellow-brown), and
-    // lighter than the Physical coupling's.
-    let physical = seen(
-        &copper_under(&[Mineral::Cuprite], SpecularCoupling::Physical).unwrap(),
-        &[0.8],
-    );
-    for coupling in &COUPLINGS[..3] {
-        let mat = copper_under(&[Mineral::Cuprite], *coupling).unwrap();
-        for (k, (geometry, rgb, l, name, de)) in seen(&mat, &[0.8]).into_iter().enumerate() {
-            eprintln!("{coupling:?} cuprite 0.8 µm {geometry}: rgb {rgb:.3?} Lab {l:.1?} '{name}' ({de:.1})");
+fn glossy_cuprite_mirrors_a_quarter_of_diffuse_light() {
+    // Dense Cu₂O (n ≈ 3.09) reflects F0 ≈ 0.26 at its surface, so under uniform diffuse light
+    // with the specular component included (di:8°) a glossy film can be no darker than
+    // L* = 116 · 0.26^(1/3) - 16 ≈ 58, whatever lies below: the mirror part alone is the
+    // smooth-dielectric Fresnel factor at 8°, computed here from the f64 Fresnel equations,
+    // minus what the GGX lobe (α = 0.2) loses to shadowing (a few percent).
+    let n = 3.087f64;
+    let c = 8f64.to_radians().cos();
+    let ct = (1.0 - (1.0 - c * c) / (n * n)).sqrt();
+    let rs = (c - n * ct) / (c + n * ct);
+    let rp = (n * c - ct) / (n * c + ct);
+    let fresnel_8 = 0.5 * (rs * rs + rp * rp);
+    for coupling in COUPLINGS {
+        let mirror = mirror_only(&[Mineral::Cuprite.layer()], coupling);
+        let r = diffuse_light_reflectance(&mirror.at(&[0.8]), 8f64.to_radians());
+        for v in r {
             assert!(
-                l[1] > 0.0 && l[2] > 0.0 && rgb[0] > rgb[1] && rgb[1] > rgb[2],
-                "{coupling:?}: {l:?}"
+                v <= fresnel_8 && v > 0.9 * fresnel_8,
+                "{coupling:?}: {r:?} vs {fresnel_8}"
             );
-            assert!(l[0] > physical[k].2[0], "{coupling:?} {geometry}: {l:?}");
         }
+        let mat = copper_under(&[Mineral::Cuprite], coupling).unwrap();
+        let all = seen(&mat, &[0.8]);
+        eprintln!(
+            "{coupling:?} cuprite 0.8 µm di:8 (gloss included): Lab {:.1?}",
+            all[0].2
+        );
+        assert!(all[0].2[0] > 55.0, "{coupling:?}: {:?}", all[0].2);
     }
 }
 
 #[test]
-fn dense_smooth_cuprite_would_read_grey() {
-    // The test above can fail: the dense-Cu₂O preset this library had before (n = 2.95, the
-    // absorption of the solid, S = 0.5) reads gray under diffuse light, as the issue reported.
-    let dense = Layer {
-        km: Km::new(Vec3::new(4.4, 8.9, 34.0), Vec3::splat(0.5)).unwrap(),
-        interface: Interface {
-            lobe: Lobe::Ggx { alpha: 0.2 },
-            fresnel: Fresnel::Dielectric { ior: 2.95 },
-        },
-    };
-    let mat = LayeredMaterial::new(
-        materials::copper().substrate(),
-        &[dense],
-        SpecularCoupling::Physical,
-    )
-    .unwrap();
-    let s = seen(&mat, &[0.8]);
-    let (_, rgb, l, name, _) = s[0];
-    assert_eq!(hue_noun(name), "gray", "{rgb:?} {l:?} {name}");
+fn malachite_reproduces_its_measured_colour() {
+    // The thick layer's body colour (de:8°, Physical coupling: the escape the preset was fitted
+    // through) against the USGS spectrum's colour, computed here from the spectrum with the CIE
+    // tables; tools/optics/check_optics.py checks that integration against colour-science.
+    let spectrum = patina_core::optics::measured::malachite_usgs_hs254_3b();
+    let want = patina_core::optics::cie::lab(patina_core::optics::cie::xyz(&spectrum));
+    let layers = [Mineral::Cuprite.layer(), materials::malachite().layer()];
+    for (geometry, rgb, l, name, _) in
+        seen_specular_excluded(&layers, SpecularCoupling::Physical, &[0.8, 100.0])
+    {
+        let de = ciede2000(l, want);
+        eprintln!("malachite 100 µm {geometry}: rgb {rgb:.4?} Lab {l:.1?} '{name}', ΔE00 {de:.2} to the USGS spectrum {want:.1?}");
+        if geometry == "de:8" {
+            assert!(de <= 2.0, "ΔE00 {de}: {l:?} vs {want:?}");
+        }
+        // A dull green (the coarse powder reads "greenish gray" in ISCC-NBS): a green hue angle.
+        let h = l[2].atan2(l[1]).to_degrees();
+        assert!(h > 120.0 && h < 180.0, "{geometry}: hue {h:.0}°");
+    }
+}
+
+#[test]
+fn legacy_couplings_show_the_inner_colour() {
+    // Without the top-surface escape the seen diffuse colour is the film's inner Kubelka-Munk
+    // reflectance, brighter than through the surface: still warm, and lighter than the
+    // Physical coupling's.
+    let layers = [Mineral::Cuprite.layer()];
+    let physical = seen_specular_excluded(&layers, SpecularCoupling::Physical, &[0.8]);
+    for coupling in &COUPLINGS[..3] {
+        for (k, (geometry, rgb, l, name, de)) in seen_specular_excluded(&layers, *coupling, &[0.8])
+            .into_iter()
+            .enumerate()
+        {
+            eprintln!("{coupling:?} cuprite 0.8 µm {geometry}: rgb {rgb:.4?} Lab {l:.1?} '{name}' ({de:.1})");
+            assert!(l[1] > 0.0 && l[2] > 0.0, "{coupling:?}: {l:?}");
+            assert!(l[0] > physical[k].2[0], "{coupling:?} {geometry}: {l:?}");
+        }
+    }
 }
 
 #[test]
