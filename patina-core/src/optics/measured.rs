@@ -148,12 +148,12 @@ mod tests {
     #[test]
     fn usgs_spectra_at_600_nm() {
         // Rows 599.3 and 601.1 nm; 600 nm is band 44, 0.7/1.8 of the way.
-        let t = 0.7 / 1.8;
+        let t = 0.7_f64 / 1.8;
         let cu2o = cuprite_usgs_hs127_3b();
-        let want = 0.039_554_18 + t * (0.039_379_54 - 0.039_554_18);
-        assert!((cu2o[44] - want).abs() < 1e-7, "{}", cu2o[44]);
+        let want = 0.039_554_179_f64 + t * (0.039_379_537 - 0.039_554_179);
+        assert!((f64::from(cu2o[44]) - want).abs() < 1e-8, "{}", cu2o[44]);
         let mal = malachite_usgs_hs254_3b();
-        let want = 0.189_716_35 + t * (0.187_786_91 - 0.189_716_35);
-        assert!((mal[44] - want).abs() < 1e-7, "{}", mal[44]);
+        let want = 0.189_716_35_f64 + t * (0.187_786_91 - 0.189_716_35);
+        assert!((f64::from(mal[44]) - want).abs() < 1e-7, "{}", mal[44]);
     }
 }
