@@ -245,36 +245,43 @@ pub fn copper() -> ConductorPreset {
     }
 }
 
-/// Cuprite, Cu₂O: the brown-black first layer, next to the metal.
+/// Cuprite, Cu₂O: the brown-black first layer, next to the metal, as it grows in the weather:
+/// a porous, polycrystalline film, not a polished crystal.
 ///
-/// Both coefficients come from measurements, through [`optics::derive::km_from_reflectance`]:
+/// Measured optics, one calibrated number, through [`optics::derive::km_from_reflectance`]:
 ///
-/// - Absorption from Cu₂O's `n, k` (Palik's handbook, visible part from Karlsson et al.,
-///   Physica Scripta 25, 826, 1982; [`optics::measured::cuprite_nk`]): `K(λ) = 2 · 4πk/λ`, the
-///   absorption of diffuse flux.
-/// - The opaque layer's reflectance `R∞(λ)` from powdered natural cuprite (USGS Spectral
-///   Library 7, Cuprite HS127.3B, 74-250 µm grains; [`optics::measured::cuprite_usgs_hs127_3b`]):
-///   0.036-0.041 across the visible, CIELAB L* 23, the near-black that Leygraf et al.
-///   (Corrosion Science 157, 2019) call brown-black for 0.8 ± 0.2 µm of cuprite on copper.
-/// - So `S(λ) = 2 R∞ K / (1 - R∞)²`: the scattering is *assumed* to be whatever makes the
-///   measured absorption and the measured darkness agree (the report's `R∞` inversion solved
-///   for `S`). The powder's `R∞` stands in for the film's: USGS has no film, and grain size
-///   moves a powder's lightness, not its hue (data/optics/README.md).
-/// - Per channel, `R∞ = (0.04149, 0.03786, 0.03658)` exactly (a thick layer shows the measured
-///   colour) and `S` such that the 70 nm layer at which luminance transmittance is one half
-///   transmits the spectrally integrated amount: `K = (3.111, 10.20, 41.39)`,
-///   `S = (0.2809, 0.8346, 3.263)` per µm. Red light crosses the film most easily, so thin
-///   tarnish over copper is red-brown; over copper, 0.8 µm is within 1% of `R∞` in green
-///   and blue and 10% in red, 1 µm within 3%.
-/// - The top interface is dense Cu₂O, `n = 3.087`: the index whose normal-incidence reflectance
-///   is the film's luminance-integrated one (0.261, from the same `n, k`). A glossy cuprite
-///   surface mirrors a quarter of the light (docs/reference.md §3: 0.24-0.31), so with the
-///   mirror reflection included no coupling can read darker than L* ≈ 57 under diffuse light;
-///   with it excluded (45°:0°) the film is as dark as the measured powder (see
-///   `tests/colour_literature.rs`).
+/// - **Porosity, calibrated.** A smooth surface of dense Cu₂O (`n ≈ 3.1`) mirrors a quarter
+///   of the light at every wavelength, so a dense film under diffuse light reads a neutral
+///   grey (di:8° L* 57-61 in every coupling, whatever the body below), where every description
+///   of naturally tarnished copper says brown-black (Leygraf et al., Corrosion Science 157,
+///   2019) or black (FitzGerald et al., Corrosion Science 48, 2006). Atmospheric patinas are
+///   porous ("numerous voids throughout", Franey & Davis, Corrosion Science 27, 1987;
+///   fragmented layers, Chang et al., Materials 10, 2017), so the film is Cu₂O with a void
+///   fraction `f = 0.5` by Bruggeman's rule ([`optics::measured::Nk::with_voids`]). **`f` is
+///   not measured**: none of those papers gives a porosity; 0.5 is the value at which the
+///   film reads brown.
+/// - **Absorption, measured.** Cu₂O's `n, k` (Palik's handbook, visible part from Karlsson et
+///   al., Physica Scripta 25, 826, 1982; [`optics::measured::cuprite_nk`]) with those voids:
+///   `K(λ) = 2 · 4πk_eff/λ`, the absorption of diffuse flux.
+/// - **Darkness, measured.** The opaque layer's `R∞(λ)` is the reflectance of powdered natural
+///   cuprite (USGS Spectral Library 7, Cuprite HS127.3B, 74-250 µm grains;
+///   [`optics::measured::cuprite_usgs_hs127_3b`]): 0.036-0.041 across the visible, CIELAB
+///   L* 23. The report's inversion then gives the scattering, `S(λ) = 2 R∞ K / (1 - R∞)²`:
+///   *assumed* to be whatever makes the measured absorption and the measured darkness agree,
+///   since nothing measures a film's scattering directly. The powder stands in for the film
+///   (USGS has no film; grain size moves a powder's lightness, not its hue).
+/// - Per channel `R∞ = (0.04149, 0.03786, 0.03658)` exactly (a thick layer shows the measured
+///   colour) and `S` such that the 156 nm layer at which luminance transmittance is one half
+///   transmits the spectrally integrated amount: `K = (1.404, 4.608, 18.66)`,
+///   `S = (0.1268, 0.3769, 1.471)` per µm. Red crosses the film most easily, so thin tarnish
+///   over copper is red-brown; at 1 µm green and blue are within 5% of `R∞` and red carries
+///   4% more light (the copper's), by 2 µm every channel is within 5%.
+/// - The interface: the porous film's effective index whose normal reflectance is the film's
+///   luminance-integrated one, `n = 1.965` (F0 0.106; dense Cu₂O: 0.261).
 /// - GGX `alpha = 0.2`: stand-in; the thin film follows the metal's own roughness.
 ///
 /// [`optics::derive::km_from_reflectance`]: crate::optics::derive::km_from_reflectance
+/// [`optics::measured::Nk::with_voids`]: crate::optics::measured::Nk::with_voids
 /// [`optics::measured::cuprite_nk`]: crate::optics::measured::cuprite_nk
 /// [`optics::measured::cuprite_usgs_hs127_3b`]: crate::optics::measured::cuprite_usgs_hs127_3b
 #[must_use]
@@ -282,15 +289,18 @@ pub fn cuprite() -> LayerPreset {
     LayerPreset {
         name: "cuprite",
         km: Km::new_unchecked(
-            Vec3::new(3.111, 10.20, 41.39),
-            Vec3::new(0.2809, 0.8346, 3.263),
+            Vec3::new(1.404, 4.608, 18.66),
+            Vec3::new(0.1268, 0.3769, 1.471),
         ),
         interface: Interface {
             lobe: Lobe::Ggx { alpha: 0.2 },
-            fresnel: Fresnel::Dielectric { ior: 3.087 },
+            fresnel: Fresnel::Dielectric { ior: 1.965 },
         },
     }
 }
+
+/// The void fraction of the [`cuprite`] preset's film (calibrated, see there).
+pub const CUPRITE_VOID_FRACTION: f64 = 0.5;
 
 /// Malachite, Cu₂CO₃(OH)₂: the green of buried bronzes and some sheltered patinas; the one
 /// green whose colour is measured (USGS Spectral Library 7, Malachite HS254.3B, 74-250 µm
@@ -521,16 +531,26 @@ mod tests {
         let cuprite = cuprite().km;
         let r_inf = cuprite.r_inf();
         let r08 = cuprite.optics(0.8).over(cu).r;
-        // Reached by the upper end of 0.8 ± 0.2 µm, not yet at the lower end (red, where
-        // Cu₂O absorbs least, still shows the copper there).
+        // Green and blue, where Cu₂O absorbs strongly, are reached by the upper end of
+        // 0.8 ± 0.2 µm; red, where it absorbs least, still carries a little of the copper there
+        // (under 5% of the light: the red-brown of tarnish) and is reached by 2 µm.
         let r10 = cuprite.optics(1.0).over(cu).r;
-        let r06 = cuprite.optics(0.6).over(cu).r;
-        for c in 0..3 {
+        let r20 = cuprite.optics(2.0).over(cu).r;
+        for c in 1..3 {
             assert!(
                 (r10[c] / r_inf[c] - 1.0).abs() < 0.05,
                 "1 µm {c}: {r10} vs {r_inf}"
             );
         }
+        assert!(r10.x - r_inf.x < 0.05, "1 µm red: {r10} vs {r_inf}");
+        for c in 0..3 {
+            assert!(
+                (r20[c] / r_inf[c] - 1.0).abs() < 0.05,
+                "2 µm {c}: {r20} vs {r_inf}"
+            );
+        }
+        // Not yet at the lower end, 0.6 µm.
+        let r06 = cuprite.optics(0.6).over(cu).r;
         assert!(r06.x > 1.2 * r_inf.x, "0.6 µm: {r06} vs {r_inf}");
         // A tenth of a micrometre is visibly less dark, and red: the copper shows through
         // where Cu₂O absorbs least.
@@ -550,7 +570,7 @@ mod tests {
 
     #[test]
     fn cuprite_is_derived_from_measured_data() {
-        let nk = crate::optics::measured::cuprite_nk();
+        let nk = crate::optics::measured::cuprite_nk().with_voids(CUPRITE_VOID_FRACTION);
         let fit = crate::optics::derive::km_from_reflectance(
             &crate::optics::measured::cuprite_usgs_hs127_3b(),
             &nk.km_absorption_per_um(),
@@ -560,16 +580,12 @@ mod tests {
         assert_rounded(p.km.k(), fit.km.k(), "cuprite K");
         assert_rounded(p.km.s(), fit.km.s(), "cuprite S");
         assert!(
-            (fit.reference_um - 0.070).abs() < 0.001,
+            (fit.reference_um - 0.156).abs() < 0.001,
             "{}",
             fit.reference_um
         );
         // The interface: the index of the film's luminance-integrated normal reflectance.
-        let f0: crate::optics::Bands = core::array::from_fn(|i| {
-            let (n, k) = (nk.n[i], nk.k[i]);
-            ((n - 1.0) * (n - 1.0) + k * k) / ((n + 1.0) * (n + 1.0) + k * k)
-        });
-        let y = crate::optics::cie::xyz(&f0)[1] as f32;
+        let y = crate::optics::cie::xyz(&nk.normal_reflectance())[1] as f32;
         let Fresnel::Dielectric { ior } = p.interface.fresnel else {
             panic!("cuprite: dielectric interface expected");
         };
@@ -685,12 +701,12 @@ mod tests {
     #[test]
     fn mineral_interfaces_have_the_reference_reflectance() {
         // docs/reference.md §3: F0 about 0.07-0.10 for the basic copper salts, 0.24-0.31 for dense
-        // cuprite.
+        // cuprite; the porous film's effective index (see `cuprite`) brings it near the salts.
         let f0 = |p: LayerPreset| match p.interface.fresnel {
             Fresnel::Dielectric { ior } => fresnel::ior_to_f0(ior),
             Fresnel::Schlick { f0 } => f0,
         };
-        assert!((0.24..=0.31).contains(&f0(cuprite())), "{}", f0(cuprite()));
+        assert!((0.10..=0.11).contains(&f0(cuprite())), "{}", f0(cuprite()));
         for p in [brochantite(), antlerite(), atacamite(), malachite()] {
             assert!((0.07..=0.10).contains(&f0(p)), "{}: {}", p.name, f0(p));
         }

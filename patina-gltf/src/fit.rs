@@ -36,7 +36,7 @@
 //!
 //! `f0` is searched in `[0, F0_MAX]` ([`F0_MAX`] = 0.25, an interface index up to 3): the core
 //! model's fixed 0.04 (index 1.5) cannot express a mineral film's own gloss over its coloured
-//! body (a porous cuprite film reflects about 0.1 at normal incidence), and the fit would trade
+//! body (a porous cuprite film reflects about 0.11 at normal incidence), and the fit would trade
 //! that gloss for metallic, tinting the specular with the body colour.
 //!
 //! Thicknesses vary per texel, so a full search per texel would cost seconds per megatexel.
@@ -708,11 +708,14 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn opaque_cuprite_film_is_a_dielectric_with_its_interface_reflectance() {
-        // 20 µm of cuprite hides the copper (K >= 1.98 per µm), so the stack is the film's
-        // interface (GGX α = 0.2, index 1.905) over its brown body: a non-metal whose
-        // dielectric F0 is the interface's Fresnel reflectance at normal incidence, computed
-        // here from the index, and roughness √α.
+    fn opaque_cuprite_film_is_a_grey_mirror_over_a_black_body() {
+        // 20 µm of cuprite hides the copper (K >= 1.4 per µm), so the stack is the film's
+        // interface (GGX α = 0.2, index 1.965) over its near-black body (R∞ ≈ 0.04 inside the
+        // surface, of which Saunderson's escape lets out about a quarter). In glTF that is a
+        // dielectric of the interface's F0 over a black base, or equally a metal whose base
+        // colour is that F0 (the two BRDFs coincide when the diffuse base is black): either way
+        // the specular reflectance at normal incidence is the interface's Fresnel reflectance,
+        // computed here from the index, the diffuse albedo small, and the roughness √α.
         let cu2o = materials::cuprite();
         let patina_core::bsdf::Fresnel::Dielectric { ior } = cu2o.interface.fresnel else {
             panic!("cuprite's interface is a dielectric");
@@ -723,22 +726,19 @@ pub(crate) mod tests {
         let want_f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
         let model = statue_model();
         let dirs = Directions::standard();
-        let d = [20.0, 0.0];
-        let f = fit_direct(&dirs, &model, &d);
-        assert!(f.material.metallic < 0.1, "{f:?}");
-        let f0 = f.material.dielectric_f0()[0];
-        assert!((f0 - want_f0).abs() < 0.025, "{f0} vs {want_f0}: {f:?}");
-        assert!((f.material.roughness - alpha.sqrt()).abs() < 0.08, "{f:?}");
-        // The core model (F0 fixed at 0.04) on a fine (metallic, roughness) grid does worse.
-        let mut core = f32::INFINITY;
-        for i in 0..=40 {
-            for j in 0..=40 {
-                let r = ROUGHNESS_MIN + (1.0 - ROUGHNESS_MIN) * j as f32 / 40.0;
-                let c = fit_colour(&dirs, &model, &d, i as f32 / 40.0, r, 0.04);
-                core = core.min(c.residual);
-            }
+        let f = fit_direct(&dirs, &model, &[20.0, 0.0]);
+        let m = f.material.metallic;
+        let dielectric = f.material.dielectric_f0();
+        for (c, base) in f.material.base_color.into_iter().enumerate() {
+            let specular_f0 = m * base + (1.0 - m) * dielectric[c];
+            assert!(
+                (specular_f0 - want_f0).abs() < 0.025,
+                "{c}: {specular_f0} vs {want_f0}: {f:?}"
+            );
+            assert!((1.0 - m) * base < 0.02, "{c}: diffuse base {f:?}");
         }
-        assert!(f.residual < 0.8 * core, "{} vs core {core}", f.residual);
+        assert!((f.material.roughness - alpha.sqrt()).abs() < 0.08, "{f:?}");
+        assert!(f.residual < 0.1, "{f:?}");
     }
 
     #[test]

@@ -395,16 +395,16 @@ mod tests {
             [u32_at(mb, 0), u32_at(mb, 4), u32_at(mb, 8), u32_at(mb, 12)],
             [3, 2, 1, TABLES_PER_MATERIAL as u32]
         );
-        // Cuprite (layer 0 of b): K and S from the preset, GGX 0.2, dielectric n = 1.905 (the
-        // porous film's effective index) buried under brochantite (n = 1.771): relative 1.905 / 1.771.
+        // Cuprite (layer 0 of b): K and S from the preset, GGX 0.2, dielectric n = 1.965 (the
+        // porous film's effective index) buried under brochantite (n = 1.771): relative 1.965 / 1.771.
         let cu = materials::cuprite().layer();
         let o = LAYERS_OFFSET;
         assert_eq!(f32_at(mb, o), cu.km.k().x);
         assert_eq!(f32_at(mb, o + 16 + 8), cu.km.s().z);
         assert_eq!((f32_at(mb, o + 28), u32_at(mb, o + 32)), (0.2, 0));
-        assert_eq!((u32_at(mb, o + 36), f32_at(mb, o + 40)), (0, 1.905));
-        assert!((f32_at(mb, o + 44) - 1.905 / 1.771).abs() < 1e-6);
-        assert!((f32_at(mb, o + 12) - 0.55 / (4.0 * 1.905)).abs() < 1e-7);
+        assert_eq!((u32_at(mb, o + 36), f32_at(mb, o + 40)), (0, 1.965));
+        assert!((f32_at(mb, o + 44) - 1.965 / 1.771).abs() < 1e-6);
+        assert!((f32_at(mb, o + 12) - 0.55 / (4.0 * 1.965)).abs() < 1e-7);
         // Copper's complex index against air: η² - κ² for the red channel.
         let c = materials::copper();
         let want = c.eta.x * c.eta.x - c.k.x * c.k.x;
@@ -418,7 +418,7 @@ mod tests {
             assert_eq!(f32_at(t, base + 4 * i), *v);
         }
         // The index at 68, and b's Physical escape data where types.wgsl says.
-        assert_eq!(f32_at(mb, o + 68), 1.905);
+        assert_eq!(f32_at(mb, o + 68), 1.965);
         let tb = 4 * TABLES_PER_MATERIAL;
         let at = |i: usize| f32_at(t, tb + 4 * i);
         let cu_p = b.layer_params(0).unwrap();
@@ -453,9 +453,9 @@ mod tests {
             let v = metal.escape_means[1][k / 4][k % 4];
             assert_eq!(at(METAL_ESCAPE_MEANS + 24 + 3 * k), v.x);
         }
-        // A smooth dielectric's albedo at normal incidence is about its F0 (0.097 for 1.905).
+        // A smooth dielectric's albedo at normal incidence is about its F0 (0.106 for 1.965).
         assert!(
-            (f32_at(t, 4 * 31) - 0.097).abs() < 0.03,
+            (f32_at(t, 4 * 31) - 0.106).abs() < 0.03,
             "{}",
             f32_at(t, 4 * 31)
         );

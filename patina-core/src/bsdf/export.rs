@@ -311,11 +311,11 @@ mod tests {
         assert_eq!(
             l.fresnel,
             FresnelParams::Dielectric {
-                exposed: 3.087,
-                buried: 3.087
+                exposed: 1.965,
+                buried: 1.965
             }
         );
-        assert!((l.d_quarter - 0.55 / (4.0 * 3.087)).abs() < 1e-7);
+        assert!((l.d_quarter - 0.55 / (4.0 * 1.965)).abs() < 1e-7);
         assert!(mat.layer_params(1).is_none());
         let SubstrateParams::Conductor(m) = mat.substrate_params() else {
             panic!("copper is a conductor")

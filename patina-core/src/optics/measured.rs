@@ -5,7 +5,8 @@
 //! Every function parses its embedded table on each call (a few microseconds): call it once
 //! per material, not per shading point.
 
-use super::{tsv, Bands};
+use super::complex::Complex;
+use super::{tsv, Bands, BANDS};
 
 /// A complex index of refraction `n + ik` per band.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,6 +39,40 @@ impl Nk {
             *o = 2.0 * 4.0 * core::f32::consts::PI * self.k[i] / lambda_um;
         }
         out
+    }
+}
+
+impl Nk {
+    /// The same material with a volume fraction `voids` of empty pores, by Bruggeman's
+    /// effective-medium rule (Bruggeman, Ann. Phys. 416, 636, 1935; for spherical inclusions):
+    /// the permittivity `e` that solves `f (1 - e)/(1 + 2e) + (1 - f)(ε - e)/(ε + 2e) = 0`,
+    /// `ε = (n + ik)²`, i.e. the root of `2e² - b e - ε = 0`, `b = (3f - 1) + (2 - 3f) ε`,
+    /// with positive real part.
+    #[must_use]
+    pub fn with_voids(&self, voids: f64) -> Nk {
+        let mut out = Nk {
+            n: [0.0; BANDS],
+            k: [0.0; BANDS],
+        };
+        for i in 0..BANDS {
+            let index = Complex::new(f64::from(self.n[i]), f64::from(self.k[i]));
+            let eps = index * index;
+            let b = Complex::real(3.0 * voids - 1.0) + eps * (2.0 - 3.0 * voids);
+            let e = (b + (b * b + eps * 8.0).sqrt()) * 0.25;
+            let mixed = e.sqrt();
+            out.n[i] = mixed.re as f32;
+            out.k[i] = mixed.im as f32;
+        }
+        out
+    }
+
+    /// Normal-incidence reflectance `((n - 1)² + k²) / ((n + 1)² + k²)` against air, per band.
+    #[must_use]
+    pub fn normal_reflectance(&self) -> Bands {
+        core::array::from_fn(|i| {
+            let (n, k) = (self.n[i], self.k[i]);
+            ((n - 1.0) * (n - 1.0) + k * k) / ((n + 1.0) * (n + 1.0) + k * k)
+        })
     }
 }
 
@@ -143,6 +178,31 @@ mod tests {
         assert!((c.km_absorption_per_um()[29] - 12.925).abs() < 1e-2);
         let t = tenorite_nk();
         assert!(t.k.iter().all(|&k| k > 0.0));
+    }
+
+    #[test]
+    fn bruggeman_limits_and_a_hand_checked_mix() {
+        let c = cuprite_nk();
+        // No voids: the material itself; all voids: vacuum.
+        let same = c.with_voids(0.0);
+        let vacuum = c.with_voids(1.0);
+        for i in 0..BANDS {
+            assert!((same.n[i] - c.n[i]).abs() < 1e-5 && (same.k[i] - c.k[i]).abs() < 1e-5);
+            assert!((vacuum.n[i] - 1.0).abs() < 1e-6 && vacuum.k[i].abs() < 1e-6);
+        }
+        // A non-absorbing host of ε = 4 with half voids: 2e² - 2.5 e - 4 = 0 (b = 0.5 + 0.5 · 4),
+        // e = (2.5 + sqrt(6.25 + 32)) / 4 = 2.171165, n = 1.473487; and it solves Bruggeman's
+        // balance: 0.5 (1 - e)/(1 + 2e) = -0.5 (4 - e)/(4 + 2e) = -0.10962.
+        let host = Nk {
+            n: [2.0; BANDS],
+            k: [0.0; BANDS],
+        };
+        let mixed = host.with_voids(0.5);
+        assert!(
+            (mixed.n[0] - 1.473_487).abs() < 1e-5 && mixed.k[0] == 0.0,
+            "{}",
+            mixed.n[0]
+        );
     }
 
     #[test]

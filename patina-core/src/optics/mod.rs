@@ -11,6 +11,7 @@
 //! - [`tsv`]: reads a tab-separated spectral table (the files in `patina-core/data/optics/`, or
 //!   a user's), resampled onto [`BANDS`] 5 nm bands from 380 to 780 nm.
 //! - [`cie`]: the CIE observer and D65, spectra to CIE XYZ and to linear sRGB.
+//! - [`complex`]: the complex arithmetic of indices of refraction.
 //! - [`measured`]: the measured data the presets are derived from (copper, Cu₂O and CuO n,k;
 //!   USGS reflectance spectra of cuprite and malachite), each with its source.
 //! - [`derive`](mod@derive): RGB parameters from spectra: a conductor's `(η, k)` per channel fitted to its
@@ -26,6 +27,7 @@
 //! ```
 
 pub mod cie;
+pub mod complex;
 pub mod derive;
 pub mod measured;
 pub mod tsv;
