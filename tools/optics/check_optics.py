@@ -21,8 +21,8 @@ DATA = ROOT / "patina-core" / "data" / "optics"
 # Tolerances: the two integrations differ in method (plain 5 nm sums against ASTM E308's
 # interpolated weights) and in the sRGB matrix (IEC's rounded one against one derived from the
 # primaries), which moves colours by a few 1e-4.
-RGB_TOL = 2e-3
-LAB_TOL = 0.3
+RGB_TOL = 5e-4
+LAB_TOL = 0.1
 
 
 def table(name):

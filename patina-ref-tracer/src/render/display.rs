@@ -74,6 +74,33 @@ pub fn agx(linear: Vec3) -> Vec3 {
     Vec3::new(eotf(display.x), eotf(display.y), eotf(display.z))
 }
 
+/// Khronos PBR Neutral (Khronos Group, "PBR Neutral tone mapping", 2024): scene-linear RGB to
+/// display-linear RGB in `[0, 1]`, made to show base colours as they are. Below a peak of
+/// 0.76 a colour passes unchanged but for a small offset that lifts nothing and darkens near-
+/// black (`x - 6.25 x²` of the smallest channel `x`, at most 0.04); above it the peak is
+/// compressed towards 1 (`1 - d² / (peak + d - 0.76)`, `d = 0.24`) with the channels scaled
+/// together, so hue is kept, and the colour desaturates towards white by
+/// `1 - 1 / (0.15 (peak - new peak) + 1)`. The constants are the specification's.
+#[inline]
+#[must_use]
+pub fn pbr_neutral(linear: Vec3) -> Vec3 {
+    const START_COMPRESSION: f32 = 0.8 - 0.04;
+    const DESATURATION: f32 = 0.15;
+    let c = linear.max(Vec3::ZERO);
+    let x = c.min_element();
+    let offset = if x < 0.08 { x - 6.25 * x * x } else { 0.04 };
+    let c = c - Vec3::splat(offset);
+    let peak = c.max_element();
+    if peak < START_COMPRESSION {
+        return c;
+    }
+    let d = 1.0 - START_COMPRESSION;
+    let new_peak = 1.0 - d * d / (peak + d - START_COMPRESSION);
+    let c = c * (new_peak / peak);
+    let g = 1.0 - 1.0 / (DESATURATION * (peak - new_peak) + 1.0);
+    c.lerp(Vec3::splat(new_peak), g)
+}
+
 /// The sRGB opto-electronic transfer function (IEC 61966-2-1): display-linear `[0, 1]` to the
 /// encoded value in `[0, 1]`; out-of-range values are clamped, NaN becomes 0.
 #[inline]
@@ -110,6 +137,27 @@ pub fn display_srgb8(linear: Vec3, exposure: f32) -> [u8; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pbr_neutral_keeps_base_colours_and_compresses_highlights() {
+        // Below the compression threshold a colour whose smallest channel is at least 0.08
+        // passes shifted by 0.04 in every channel (the specification's offset).
+        let c = Vec3::new(0.5, 0.3, 0.2);
+        assert!((pbr_neutral(c) - (c - Vec3::splat(0.04))).abs().max_element() < 1e-7);
+        // Black stays black; a small channel x loses x - 6.25x².
+        assert_eq!(pbr_neutral(Vec3::ZERO), Vec3::ZERO);
+        let dim = pbr_neutral(Vec3::new(0.04, 0.04, 0.04)).x;
+        assert!((dim - 6.25 * 0.04 * 0.04).abs() < 1e-7, "{dim}");
+        // A peak of 10 lands at 1 - 0.0576 / (10 - 0.52) = 0.99392, and the colour is mixed
+        // towards white by 1 - 1 / (0.15 (peak' - new) + 1) with peak' = 9.96.
+        let bright = pbr_neutral(Vec3::new(10.0, 5.0, 2.0));
+        let peak = 10.0 - 0.04;
+        let new_peak = 1.0 - 0.0576 / (peak + 0.24 - 0.76);
+        assert!((bright.x - new_peak).abs() < 1e-5, "{bright}");
+        let g = 1.0 - 1.0 / (0.15 * (peak - new_peak) + 1.0);
+        let want_g = (5.0 - 0.04) / peak * new_peak * (1.0 - g) + new_peak * g;
+        assert!((bright.y - want_g).abs() < 1e-5, "{bright} vs {want_g}");
+    }
 
     #[test]
     fn srgb_oetf_known_points() {
