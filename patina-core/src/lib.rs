@@ -11,6 +11,7 @@
 //! - [`saunderson`]: the correction for the top air/layer interface.
 //! - [`bsdf`]: the layered BSDF (`eval` / `sample` / `pdf`) with four specular-coupling models.
 //! - [`materials`]: copper and corrosion-product presets, every number with its source.
+//! - [`optics`]: measured optics: thin-film interference of an oxide film on copper.
 //!
 //! The usual material in one call, and a BSDF at one shading point:
 //!
@@ -46,6 +47,7 @@ pub mod bsdf;
 pub mod km;
 pub mod materials;
 mod math;
+pub mod optics;
 pub mod saunderson;
 pub mod spectrum;
 
