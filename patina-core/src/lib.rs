@@ -11,6 +11,8 @@
 //! - [`saunderson`]: the correction for the top air/layer interface.
 //! - [`bsdf`]: the layered BSDF (`eval` / `sample` / `pdf`) with four specular-coupling models.
 //! - [`materials`]: copper and corrosion-product presets, every number with its source.
+//! - [`optics`]: measured spectra (n,k, reflectance), their integration to linear sRGB, and
+//!   thin-film interference of an oxide film on copper.
 //!
 //! The usual material in one call, and a BSDF at one shading point:
 //!

@@ -3,7 +3,7 @@
 //! `sqrt` is the principal branch with the cut on the negative real axis, and a point on the
 //! cut maps to the upper half-plane whatever the sign of its zero imaginary part
 //! (`sqrt(-4 - 0i) = 2i`), so that an evanescent wave's normal wavenumber comes out decaying
-//! (see [`super::thin_film`]). C99's `csqrt` would give `-2i` there.
+//! (see `optics::thin_film`). C99's `csqrt` would give `-2i` there.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 

@@ -11,7 +11,9 @@
 //! - [`tsv`]: reads a tab-separated spectral table (the files in `patina-core/data/optics/`, or
 //!   a user's), resampled onto [`BANDS`] 5 nm bands from 380 to 780 nm.
 //! - [`cie`]: the CIE observer and D65, spectra to CIE XYZ and to linear sRGB.
-//! - [`complex`]: the complex arithmetic of indices of refraction.
+//! - [`complex`]: the minimal `f64` complex number of indices of refraction.
+//! - [`thin_film`]: reflectance of an absorbing film on a conductor (the interference colours
+//!   of a young oxide on copper): coherent, incoherent and averaged over a rough thickness.
 //! - [`measured`]: the measured data the presets are derived from (copper, Cu₂O and CuO n,k;
 //!   USGS reflectance spectra of cuprite and malachite), each with its source.
 //! - [`derive`](mod@derive): RGB parameters from spectra: a conductor's `(η, k)` per channel fitted to its
@@ -30,7 +32,10 @@ pub mod cie;
 pub mod complex;
 pub mod derive;
 pub mod measured;
+pub mod thin_film;
 pub mod tsv;
+
+pub use complex::Complex;
 
 /// Number of spectral bands: 380 to 780 nm in steps of [`STEP_NM`].
 pub const BANDS: usize = 81;
