@@ -31,6 +31,7 @@ irradiance = [3.2, 3.0, 2.7]
 [materials.copper]
 type = "conductor"
 preset = "copper"
+roughness = 0.15
 
 [[objects]]
 name = "sphere"
@@ -123,6 +124,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             dh / n,
             ratio / n,
             100.0 * kept as f64 / n
+        );
+    }
+    // Copper's own colour (its normal-incidence reflectance under white light) from two stops
+    // under to four stops over middle grey: the highlights of a mirror are the sun and sky
+    // reflected, far above the diffuse range.
+    let c = patina_core::materials::copper();
+    let f0 = patina_core::bsdf::fresnel::conductor(1.0, c.eta, c.k);
+    let base = f0 / (0.2126 * f0.x + 0.7152 * f0.y + 0.0722 * f0.z) * 0.18;
+    println!("\ncopper F0 {f0:.3} at middle grey and beyond: (Δh, C*/C*lin) per transform");
+    println!("stops   linear (L*, C*, h)      AgX                 PBR Neutral");
+    for stops in [-2i32, 0, 2, 4] {
+        let lin = base * 2f32.powi(stops);
+        let a = lch(lin);
+        let row: Vec<String> = transforms
+            .iter()
+            .map(|(_, t)| {
+                let b = lch(t(lin));
+                format!("({:+5.1}°, {:4.2})", hue_difference(b[2], a[2]), b[1] / a[1])
+            })
+            .collect();
+        println!(
+            "{stops:+3}     ({:5.1}, {:4.1}, {:4.1}°)   {}   {}",
+            a[0], a[1], a[2], row[0], row[1]
         );
     }
     Ok(())

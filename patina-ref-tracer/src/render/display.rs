@@ -4,27 +4,32 @@
 //! Three steps, per pixel:
 //!
 //! 1. **exposure**: the linear RGB is multiplied by `exposure` (1 = as rendered);
-//! 2. **AgX**, Troy Sobotka's filmic view transform (the default view of Blender 4), in Benjamin
-//!    Wrensch's "minimal AgX" form (2023): the *inset* matrix pulls colours slightly towards
-//!    the achromatic axis, each channel is encoded as log2 over the 16.5 stops
-//!    `[-12.47393, 4.026069]` around middle grey, a sigmoid (Wrensch's sixth-order polynomial
-//!    fit of AgX's default contrast curve) maps it to a display value, the *outset* matrix (the
-//!    inverse of the inset) undoes the pull, and a 2.2 power turns the display value into
-//!    display-linear light. Middle grey 0.18 lands on a display value of ½;
+//! 2. **Khronos PBR Neutral** ([`pbr_neutral`]): colours up to a peak of 0.76 are shown as they
+//!    are (less a small black offset), brighter ones are compressed towards 1 with their
+//!    channels scaled together and desaturated towards white;
 //! 3. **sRGB OETF** (IEC 61966-2-1): display-linear light to the 8-bit code value.
 //!
-//! # Why AgX rather than an ACES fit
+//! # Why PBR Neutral rather than AgX
 //!
-//! Copper is a mirror: its highlights are the sun and the sky reflected, several stops above
-//! middle grey, and they must stay copper-orange rather than turn yellow or white-hot. Patina
-//! green is a saturated blue-green that must not turn cyan or neon. Per-channel curves such as
-//! Narkowicz's or Hill's ACES fits compress each channel on its own, so a bright colour's
-//! channels converge at different rates and its hue skews; AgX compresses in its inset space,
-//! which keeps hue and lets bright colours desaturate smoothly towards white. Measured in
-//! CIELAB on the display output (`tools/display_reference.py`), a copper highlight
-//! (0.95, 0.64, 0.54) four stops over middle exposure drifts 2.3° in hue under AgX and 6.9°
-//! under Hill's ACES fit; a saturated green (0.05, 0.4, 0.1) four stops over keeps chroma 20
-//! under AgX and 10 under ACES. The price is a softer, less saturated mid-tone than ACES gives.
+//! New copper must read as copper. Measured with `cargo run --release -p patina-ref-tracer
+//! --example display_copper` (a bare `copper` sphere under the statue scene's sky and sun,
+//! CIELAB of each pixel before and after the transform): AgX kept hue (mean 0.6° off) but
+//! showed the sphere at 0.54 of its chroma, the "pale pink" of an earlier contact sheet; PBR
+//! Neutral kept hue (0.1°) and chroma (1.03). Copper's own colour (its F0) at middle grey keeps
+//! 1.19 of its chroma under PBR Neutral and 0.83 under AgX, two stops over 0.99 and 0.40. AgX
+//! is still here ([`agx`], Troy Sobotka's filmic view of Blender 4 in Benjamin Wrensch's
+//! "minimal AgX" form): it has more headroom (16.5 stops against PBR Neutral's roll-off above
+//! 0.76) and lets very bright colours bleach more gradually; four stops over copper's F0 keeps
+//! 0.13 of its chroma under AgX and 0.41 under PBR Neutral, 6.6° and 1.1° off in hue. An earlier
+//! comparison with Hill's ACES fit (`tools/display_reference.py`) found per-channel curves skew
+//! a bright copper's hue three times as far as AgX.
+//!
+//! AgX, for callers of [`agx`]: the *inset* matrix pulls colours slightly towards the
+//! achromatic axis, each channel is encoded as log2 over the 16.5 stops
+//! `[-12.47393, 4.026069]` around middle grey, a sigmoid (Wrensch's sixth-order polynomial fit
+//! of AgX's default contrast curve) maps it to a display value, the *outset* matrix (the
+//! inverse of the inset) undoes the pull, and a 2.2 power turns the display value into
+//! display-linear light. Middle grey 0.18 lands on a display value of ½.
 
 use glam::{Mat3, Vec3};
 
@@ -124,14 +129,14 @@ fn to_u8(encoded: f32) -> u8 {
     (encoded * 255.0 + 0.5) as u8
 }
 
-/// The full display transform of one pixel: exposure, AgX, sRGB OETF, 8 bits. Non-finite
-/// channels display as black.
+/// The full display transform of one pixel: exposure, PBR Neutral, sRGB OETF, 8 bits.
+/// Non-finite channels display as black.
 #[inline]
 #[must_use]
 pub fn display_srgb8(linear: Vec3, exposure: f32) -> [u8; 3] {
     let clean = |c: f32| if c.is_finite() { c } else { 0.0 };
     let v = Vec3::new(clean(linear.x), clean(linear.y), clean(linear.z)) * exposure;
-    agx(v).to_array().map(|c| to_u8(srgb_oetf(c)))
+    pbr_neutral(v).to_array().map(|c| to_u8(srgb_oetf(c)))
 }
 
 #[cfg(test)]
@@ -227,13 +232,50 @@ mod tests {
                 "{input}: {got} vs {want}"
             );
         }
-        assert_eq!(display_srgb8(Vec3::splat(0.18), 1.0), [128; 3]);
+    }
+
+    #[test]
+    fn the_display_transform_is_pbr_neutral_then_srgb() {
+        // Hand-computed from the PBR Neutral specification and IEC 61966-2-1: 0.18 - 0.04 =
+        // 0.14, encoded 1.055 · 0.14^(1/2.4) - 0.055 = 0.410, code 105; (0.9, 0.5, 0.2) has
+        // peak 0.86 after the offset, compressed to 0.8304 and mixed 1.4% towards it.
+        assert_eq!(display_srgb8(Vec3::splat(0.18), 1.0), [105; 3]);
         assert_eq!(
             display_srgb8(Vec3::new(0.9, 0.5, 0.2), 1.0),
-            [201, 176, 138]
+            [235, 178, 111]
         );
         assert_eq!(display_srgb8(Vec3::ZERO, 1.0), [0; 3]);
         assert_eq!(display_srgb8(Vec3::new(f32::NAN, 0.0, 0.0), 1.0), [0; 3]);
+    }
+
+    #[test]
+    fn pbr_neutral_is_monotone_and_keeps_copper_s_chroma_better_than_agx() {
+        let mut last = 0.0;
+        for i in 0..400 {
+            let l = 2f32.powf(-13.0 + i as f32 * 0.045);
+            let y = pbr_neutral(Vec3::splat(l)).x;
+            assert!(y >= last - 1e-6, "not monotone at {l}");
+            last = y;
+        }
+        // Copper's F0 colour (0.932, 0.623, 0.522) at middle grey and two stops over: the
+        // ratio of display chroma to linear chroma, in CIELAB-like opponent terms (a, b from
+        // the cube roots of X/Xn, Y, Z/Zn), is near 1 under PBR Neutral, well below under AgX.
+        let chroma = |c: Vec3| {
+            let x = (0.4124 * c.x + 0.3576 * c.y + 0.1805 * c.z) / 0.9505;
+            let y = 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+            let z = (0.0193 * c.x + 0.1192 * c.y + 0.9505 * c.z) / 1.089;
+            let (fx, fy, fz) = (x.cbrt(), y.cbrt(), z.cbrt());
+            (500.0 * (fx - fy)).hypot(200.0 * (fy - fz))
+        };
+        let f0 = Vec3::new(0.932, 0.623, 0.522);
+        let grey = f0 * (0.18 / (0.2126 * f0.x + 0.7152 * f0.y + 0.0722 * f0.z));
+        for stops in [0, 2] {
+            let lin = grey * 2f32.powi(stops);
+            let neutral = chroma(pbr_neutral(lin)) / chroma(lin);
+            let filmic = chroma(agx(lin)) / chroma(lin);
+            assert!((0.9..1.25).contains(&neutral), "{stops}: {neutral}");
+            assert!(filmic < 0.85, "{stops}: {filmic}");
+        }
     }
 
     #[test]

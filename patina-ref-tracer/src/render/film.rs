@@ -2,7 +2,7 @@
 //! files, both written atomically.
 //!
 //! PNGs are what people look at, so they go through the display transform of
-//! [`super::display`]: an exposure scale, the AgX filmic curve and the sRGB OETF
+//! [`super::display`]: an exposure scale, Khronos PBR Neutral and the sRGB OETF
 //! (IEC 61966-2-1). EXRs keep the linear radiance in 32-bit floats, unclamped and untouched by
 //! the display transform, with channels `R`, `G`, `B`.
 
@@ -83,7 +83,7 @@ impl Film {
     }
 
     /// 8-bit sRGB bytes through the display transform ([`super::display::display_srgb8`]:
-    /// `exposure`, AgX, sRGB OETF).
+    /// `exposure`, PBR Neutral, sRGB OETF).
     #[must_use]
     pub fn to_srgb8(&self, exposure: f32) -> Vec<u8> {
         self.pixels
