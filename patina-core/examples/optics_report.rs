@@ -8,6 +8,7 @@
 
 use patina_core::bsdf::fresnel;
 use patina_core::materials;
+use patina_core::optics::film_table::FilmTable;
 use patina_core::optics::{cie, measured};
 
 fn line(name: &str, v: [f64; 3]) {
@@ -30,5 +31,24 @@ fn main() {
     ] {
         line(&format!("{name}_srgb"), srgb(cie::to_srgb(&r)));
         line(&format!("{name}_lab"), cie::lab(cie::xyz(&r)));
+    }
+    // Cu₂O (Palik) on copper (Johnson & Christy), a uniform film: thickness node i (5 nm
+    // steps) and cosine node j (eighths).
+    let film = FilmTable::new(&measured::cuprite_nk(), &jc, 0.0);
+    for (i, j) in [
+        (0, 8),
+        (4, 8),
+        (10, 8),
+        (16, 8),
+        (24, 8),
+        (30, 8),
+        (12, 4),
+        (20, 2),
+        (40, 6),
+    ] {
+        line(
+            &format!("film_{}nm_cos{}/8", 5 * i, j),
+            srgb(film.node(i, j)),
+        );
     }
 }

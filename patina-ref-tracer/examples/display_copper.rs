@@ -141,7 +141,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|(_, t)| {
                 let b = lch(t(lin));
-                format!("({:+5.1}°, {:4.2})", hue_difference(b[2], a[2]), b[1] / a[1])
+                format!(
+                    "({:+5.1}°, {:4.2})",
+                    hue_difference(b[2], a[2]),
+                    b[1] / a[1]
+                )
             })
             .collect();
         println!(

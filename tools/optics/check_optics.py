@@ -23,6 +23,9 @@ DATA = ROOT / "patina-core" / "data" / "optics"
 # primaries), which moves colours by a few 1e-4.
 RGB_TOL = 5e-4
 LAB_TOL = 0.1
+# The film's colour moves fast with wavelength (interference): Patina samples every 5 nm and
+# interpolates n, k linearly between Palik's 50 nm nodes; here every 1 nm, the same nodes.
+FILM_TOL = 5e-4
 
 
 def table(name):
@@ -80,6 +83,27 @@ def main():
         s = sd(t["wavelength_nm"], t["reflectance"])
         want[name + "_srgb"] = (srgb(s), RGB_TOL)
         want[name + "_lab"] = (lab(s), LAB_TOL)
+
+    # Cu2O on copper, a uniform film: tmm's coherent reflectance per nm, integrated here.
+    import re
+    import tmm
+
+    cu2o = table("palik_Cu2O_RibbingRoos_HOCII.tsv")
+    grid = np.arange(380, 781, 1.0)
+    n1 = np.interp(grid, cu2o["wavelength_nm"], cu2o["n"]) + 1j * np.interp(grid, cu2o["wavelength_nm"], cu2o["k"])
+    n2 = n + 1j * k
+    for name in got:
+        m = re.fullmatch(r"film_(\d+)nm_cos(\d)/8", name)
+        if not m:
+            continue
+        d, cos = float(m.group(1)), int(m.group(2)) / 8
+        th = np.arccos(cos)
+        r = []
+        for lam, a, b in zip(grid, n1, n2):
+            rs = tmm.coh_tmm("s", [1.0, a, b], [np.inf, d, np.inf], th, lam)["R"] if cos > 0 else 1.0
+            rp = tmm.coh_tmm("p", [1.0, a, b], [np.inf, d, np.inf], th, lam)["R"] if cos > 0 else 1.0
+            r.append(0.5 * (rs + rp))
+        want[name] = (srgb(sd(grid, np.array(r))), FILM_TOL)
 
     failed = False
     for name, (w, tol) in want.items():

@@ -12,6 +12,8 @@
 //!   a user's), resampled onto [`BANDS`] 5 nm bands from 380 to 780 nm.
 //! - [`cie`]: the CIE observer and D65, spectra to CIE XYZ and to linear sRGB.
 //! - [`complex`]: the minimal `f64` complex number of indices of refraction.
+//! - [`film_table`]: the film of [`thin_film`] on a metal in RGB, tabulated over thickness and
+//!   angle once per material.
 //! - [`thin_film`]: reflectance of an absorbing film on a conductor (the interference colours
 //!   of a young oxide on copper): coherent, incoherent and averaged over a rough thickness.
 //! - [`measured`]: the measured data the presets are derived from (copper, Cu₂O and CuO n,k;
@@ -31,6 +33,7 @@
 pub mod cie;
 pub mod complex;
 pub mod derive;
+pub mod film_table;
 pub mod measured;
 pub mod thin_film;
 pub mod tsv;

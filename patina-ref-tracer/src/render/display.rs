@@ -148,7 +148,12 @@ mod tests {
         // Below the compression threshold a colour whose smallest channel is at least 0.08
         // passes shifted by 0.04 in every channel (the specification's offset).
         let c = Vec3::new(0.5, 0.3, 0.2);
-        assert!((pbr_neutral(c) - (c - Vec3::splat(0.04))).abs().max_element() < 1e-7);
+        assert!(
+            (pbr_neutral(c) - (c - Vec3::splat(0.04)))
+                .abs()
+                .max_element()
+                < 1e-7
+        );
         // Black stays black; a small channel x loses x - 6.25x².
         assert_eq!(pbr_neutral(Vec3::ZERO), Vec3::ZERO);
         let dim = pbr_neutral(Vec3::new(0.04, 0.04, 0.04)).x;
