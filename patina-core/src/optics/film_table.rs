@@ -30,7 +30,7 @@ use super::cie::srgb_weights;
 use super::complex::Complex;
 use super::measured::Nk;
 use super::thin_film::FilmStack;
-use super::{wavelength_nm, BANDS};
+use super::wavelength_nm;
 use glam::Vec3;
 
 /// Thickness nodes: 0, 5, ..., 300 nm.
@@ -55,12 +55,12 @@ impl FilmTable {
     pub fn new(film: &Nk, substrate: &Nk, roughness: f64) -> FilmTable {
         let weights = srgb_weights();
         let mut sums = [[[0.0f64; 3]; COS_NODES]; THICKNESS_NODES];
-        for band in 0..BANDS {
+        for (band, weight) in weights.iter().enumerate() {
             let stack = FilmStack::in_air(
                 Complex::new(f64::from(film.n[band]), f64::from(film.k[band])),
                 Complex::new(f64::from(substrate.n[band]), f64::from(substrate.k[band])),
             );
-            let w = weights[band].map(f64::from);
+            let w = weight.map(f64::from);
             for j in 0..COS_NODES {
                 let interfaces = stack.at(f64::from(wavelength_nm(band)), cos_node(j));
                 for (i, row) in sums.iter_mut().enumerate() {
