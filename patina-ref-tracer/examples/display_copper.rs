@@ -62,6 +62,9 @@ fn lch(rgb: Vec3) -> [f64; 3] {
     [l, a.hypot(bb), bb.atan2(a).to_degrees().rem_euclid(360.0)]
 }
 
+/// A display transform: scene-linear to display-linear RGB.
+type Transform = fn(Vec3) -> Vec3;
+
 fn hue_difference(a: f64, b: f64) -> f64 {
     (a - b + 540.0).rem_euclid(360.0) - 180.0
 }
@@ -97,7 +100,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         l[2]
     );
     println!("transform       mean colour (L*, C*, h)   pixels: mean |Δh|  mean C*/C*lin  hue kept within 5° ");
-    let transforms: [(&str, fn(Vec3) -> Vec3); 2] =
+    let transforms: [(&str, Transform); 2] =
         [("AgX", display::agx), ("PBR Neutral", display::pbr_neutral)];
     for (name, transform) in transforms {
         let shown: Vec<Vec3> = pixels.iter().map(|&p| transform(p)).collect();
