@@ -37,7 +37,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     let height = TOP + ROW * rows.len() as u32 + 60;
     let mut canvas = Canvas::new(WIDTH, height, [24, 24, 24]);
-    canvas.text(12, 12, "CU2O ON COPPER: FILM THICKNESS 0-300 NM", 2, [230, 230, 230]);
+    canvas.text(
+        12,
+        12,
+        "CU2O ON COPPER: FILM THICKNESS 0-300 NM",
+        2,
+        [230, 230, 230],
+    );
     let strip = WIDTH - LEFT - 20;
     for (r, (label, table, cos)) in rows.iter().enumerate() {
         let y0 = TOP + ROW * r as u32;
@@ -58,7 +64,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let label = format!("{nm}");
         let w = Canvas::text_width(&label, 2);
-        canvas.text(i64::from(x) - i64::from(w / 2), i64::from(axis + 14), &label, 2, [230, 230, 230]);
+        canvas.text(
+            i64::from(x) - i64::from(w / 2),
+            i64::from(axis + 14),
+            &label,
+            2,
+            [230, 230, 230],
+        );
     }
     canvas.write_png(&out)?;
     println!("{}", out.display());
