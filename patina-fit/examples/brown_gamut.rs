@@ -40,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut by_value = [[0u32; 2]; 6];
     for hi in 0..7 {
         for si in 0..5 {
-            for vi in 0..6 {
+            for (vi, bin) in by_value.iter_mut().enumerate() {
                 let encoded = hsv(
                     15.0 + 5.0 * hi as f32,
                     0.3 + 0.1 * si as f32,
@@ -50,8 +50,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 total += 1;
                 let outside = fit.flags & FLAG_OUT_OF_GAMUT != 0;
                 out += u32::from(outside);
-                by_value[vi][0] += 1;
-                by_value[vi][1] += u32::from(outside);
+                bin[0] += 1;
+                bin[1] += u32::from(outside);
                 residuals.push(fit.residual);
             }
         }
