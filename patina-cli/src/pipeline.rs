@@ -112,9 +112,8 @@ pub fn age_and_render(
         };
         write_aged(&aged, scene, out, &tag)?;
         let materials = scene.bind_materials(&models, &camera, &aged)?;
-        let unit = if y == 1.0 { "year" } else { "years" };
         let label = if aging.environment.is_some() {
-            format!("{} {unit}", years_label(y))
+            age_label(y)
         } else {
             "program".to_string()
         };
@@ -284,7 +283,27 @@ fn link_legacy_name(file: &Path, legacy: &Path) -> Result<()> {
     })
 }
 
-/// `5` for 5.0, `2.5` for 2.5.
+/// An age as a person says it: days below a month, months below a year, then years
+/// (`"1 day"`, `"11 days"`, `"3 months"`, `"1 year"`, `"2.5 years"`).
+#[must_use]
+pub fn age_label(y: f32) -> String {
+    let plural = |n: f32, one: &str, many: &str| {
+        if n == 1.0 {
+            format!("1 {one}")
+        } else {
+            format!("{} {many}", years_label(n))
+        }
+    };
+    if y > 0.0 && y < 1.0 / 12.0 {
+        plural((y * 365.25).round().max(1.0), "day", "days")
+    } else if y > 0.0 && y < 1.0 {
+        plural((y * 12.0).round().max(1.0), "month", "months")
+    } else {
+        plural(y, "year", "years")
+    }
+}
+
+/// An age in years as file names and tags write it: `5` for 5.0, `2.5` for 2.5.
 #[must_use]
 pub fn years_label(y: f32) -> String {
     if y.fract() == 0.0 {
@@ -306,5 +325,21 @@ fn maps_error(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Write {
         path: path.to_path_buf(),
         source: std::io::Error::other(e.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ages_read_as_people_say_them() {
+        assert_eq!(age_label(0.0), "0 years");
+        assert_eq!(age_label(1.0 / 365.25), "1 day");
+        assert_eq!(age_label(0.03), "11 days");
+        assert_eq!(age_label(0.25), "3 months");
+        assert_eq!(age_label(1.0), "1 year");
+        assert_eq!(age_label(2.5), "2.5 years");
+        assert_eq!(age_label(100.0), "100 years");
     }
 }

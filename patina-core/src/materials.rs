@@ -302,6 +302,33 @@ pub fn cuprite() -> LayerPreset {
 /// The void fraction of the [`cuprite`] preset's film (calibrated, see there).
 pub const CUPRITE_VOID_FRACTION: f64 = 0.5;
 
+/// The young cuprite film's spread of thickness, relative to its mean (the `σ = roughness · d`
+/// of [`FilmTable::new`]). Stand-in: the oxide follows a metal that is not flat to the
+/// nanometre; 0.1 keeps the interference sequence of the first 150 nm (red, brassy yellow,
+/// orange, magenta, violet, blue-green) and averages it out by 300 nm, where
+/// [`FilmTable::coherence`] hands the film to the Kubelka-Munk layer. No measurement of it
+/// was found.
+///
+/// [`FilmTable::new`]: crate::optics::film_table::FilmTable::new
+/// [`FilmTable::coherence`]: crate::optics::film_table::FilmTable::coherence
+pub const CUPRITE_FILM_ROUGHNESS: f64 = 0.1;
+
+/// The first weeks of tarnish on [`copper`]: dense Cu₂O (the oxide grows compact at first;
+/// [`optics::measured::cuprite_nk`]) on Johnson & Christy's copper, as a
+/// [`FilmTable`](crate::optics::film_table::FilmTable) for
+/// [`LayeredMaterial::with_thin_film`]. Builds in about a tenth of a second: once per
+/// material.
+///
+/// [`optics::measured::cuprite_nk`]: crate::optics::measured::cuprite_nk
+#[must_use]
+pub fn cuprite_film() -> crate::optics::film_table::FilmTable {
+    crate::optics::film_table::FilmTable::new(
+        &crate::optics::measured::cuprite_nk(),
+        &crate::optics::measured::copper_johnson_christy(),
+        CUPRITE_FILM_ROUGHNESS,
+    )
+}
+
 /// Malachite, Cu₂CO₃(OH)₂: the green of buried bronzes and some sheltered patinas; the one
 /// green whose colour is measured (USGS Spectral Library 7, Malachite HS254.3B, 74-250 µm
 /// grains, Bisbee, Arizona; [`optics::measured::malachite_usgs_hs254_3b`]).

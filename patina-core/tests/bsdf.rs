@@ -14,9 +14,12 @@ use patina_core::bsdf::{
     Substrate,
 };
 use patina_core::km::{Km, Optics};
+use patina_core::materials::{copper_under, Mineral};
+use patina_core::optics::{self, film_table::FilmTable};
 use patina_core::{materials, BsdfError};
 use patina_testkit::gamma_q;
 use std::f64::consts::PI;
+use std::sync::OnceLock;
 
 const MODELS: [SpecularCoupling; 4] = [
     SpecularCoupling::DorseyHanrahan,
@@ -579,9 +582,35 @@ fn physical_matches_adding_of_smooth_clear_interfaces_near_normal() {
 // ---------------------------------------------------------------------------------------------
 // Consistency, reciprocity.
 
+/// Cu₂O on copper's interference table, built once for every test that needs it.
+fn cu2o_film() -> &'static FilmTable {
+    static TABLE: OnceLock<FilmTable> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        FilmTable::new(
+            &optics::measured::cuprite_nk(),
+            &optics::measured::copper_johnson_christy(),
+            0.1,
+        )
+    })
+}
+
+/// Copper under cuprite, with and without the cuprite's thin-film interference.
+fn film_pair(c: SpecularCoupling) -> (LayeredMaterial<Vec3>, LayeredMaterial<Vec3>) {
+    let plain = copper_under(&[Mineral::Cuprite], c).unwrap();
+    let film = plain.clone().with_thin_film(cu2o_film().clone()).unwrap();
+    (plain, film)
+}
+
 fn all_bsdfs() -> Vec<(String, LayeredMaterial<Vec3>, Vec<f32>)> {
     let mut v = Vec::new();
     for model in MODELS {
+        for d in [0.02f32, 0.08, 0.15, 0.25] {
+            v.push((
+                format!("{model:?} thin film {d} µm"),
+                film_pair(model).1,
+                vec![d],
+            ));
+        }
         v.push((
             format!("{model:?} preset thin"),
             preset_stack(model),
@@ -680,6 +709,109 @@ fn every_model_is_reciprocal() {
             );
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Thin-film interference.
+
+#[test]
+fn thin_film_changes_the_value_only() {
+    // The film multiplies the specular value by its interference factor: `sample` draws the
+    // same directions with the same pdf; at zero thickness and from the table's end on the
+    // BSDF is bit for bit the one without a film.
+    for model in MODELS {
+        let (plain, film) = film_pair(model);
+        for d in [0.0f32, 0.03, 0.12, 0.31, 2.0] {
+            let (a, b) = (plain.at(&[d]), film.at(&[d]));
+            let mut differs = false;
+            for i in 0..500u64 {
+                let wo = dir(85.0 * u01(21, 4 * i), 360.0 * u01(21, 4 * i + 1));
+                let (ul, u) = (
+                    u01(22, i),
+                    Vec2::new(u01(21, 4 * i + 2), u01(21, 4 * i + 3)),
+                );
+                let (sa, sb) = (a.sample(wo, ul, u), b.sample(wo, ul, u));
+                let (Some(sa), Some(sb)) = (sa, sb) else {
+                    assert!(sa.is_none() && sb.is_none(), "{model:?} {d}");
+                    continue;
+                };
+                assert_eq!((sa.wi, sa.pdf), (sb.wi, sb.pdf), "{model:?} {d} µm");
+                assert_eq!(a.pdf(wo, sa.wi), b.pdf(wo, sa.wi));
+                differs |= sa.f != sb.f;
+                if d == 0.0 || d >= 0.3 {
+                    assert_eq!(sa.f, sb.f, "{model:?} {d} µm");
+                }
+            }
+            assert_eq!(differs, d > 0.0 && d < 0.3, "{model:?} {d} µm");
+        }
+    }
+}
+
+#[test]
+fn thin_film_colours_the_mirror_reflection_by_its_interference() {
+    // Seen along the normal, the mirror reflection of a thin film on copper is the metal's
+    // times the film's tint: the ratio of eval at the mirror direction with the film to eval of
+    // the bare metal is the table's film reflectance over its bare-metal reflectance (up to
+    // bilinear interpolation between nodes, exact here on a node). And those colours are the
+    // interference sequence: at 20 nm the deep red of the first tarnish (green and blue
+    // cancelled), at 130 nm a blue-green (red cancelled); the table's uniform-film colours
+    // are checked against tmm by `tools/optics/check_optics.py`.
+    let (plain, film) = film_pair(SpecularCoupling::Physical);
+    let bare = plain.at(&[0.0]).eval(Vec3::Z, Vec3::Z);
+    let table = cu2o_film();
+    for (d_nm, check) in [
+        (
+            20.0f32,
+            (|c: Vec3| c.x > 3.0 * c.y && c.x > 3.0 * c.z) as fn(Vec3) -> bool,
+        ),
+        (130.0, |c: Vec3| c.x < 0.85 * c.y && c.x < 0.85 * c.z),
+    ] {
+        let want = table.reflectance(d_nm, 1.0) / table.reflectance(0.0, 1.0);
+        let got = film.at(&[d_nm / 1000.0]).eval(Vec3::Z, Vec3::Z) / bare;
+        assert!(
+            (got - want).abs().max_element() < 1e-3,
+            "{d_nm} nm: {got} vs {want}"
+        );
+        let colour = table.reflectance(d_nm, 1.0);
+        assert!(check(colour), "{d_nm} nm: {colour}");
+    }
+}
+
+#[test]
+fn thin_film_albedo_at_most_one_for_physical() {
+    let (_, film) = film_pair(SpecularCoupling::Physical);
+    for d in [0.005f32, 0.02, 0.05, 0.08, 0.12, 0.2, 0.28] {
+        let bsdf = film.at(&[d]);
+        for (theta, phi) in ENERGY_DIRS {
+            let a = albedo(&bsdf, dir(theta, phi), 48);
+            assert!(a.max_element() <= 1.0 + 5e-3, "{d} µm at {theta}°: {a}");
+        }
+    }
+}
+
+#[test]
+fn thin_film_needs_an_rgb_layer_over_a_metal() {
+    let table = cu2o_film().clone();
+    let bare = LayeredMaterial::new(
+        materials::copper().substrate(),
+        &[],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    assert!(matches!(
+        bare.with_thin_film(table.clone()),
+        Err(BsdfError::Parameter {
+            field: "thin_film",
+            ..
+        })
+    ));
+    let white = LayeredMaterial::new(
+        Substrate::Diffuse { albedo: Vec3::ONE },
+        &[materials::cuprite().layer()],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    assert!(white.with_thin_film(table).is_err());
 }
 
 // ---------------------------------------------------------------------------------------------

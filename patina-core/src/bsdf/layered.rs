@@ -20,6 +20,7 @@ use super::lobes::{LobeFresnel, Shape};
 use super::material::{LayeredMaterial, MetalData, SubstrateData};
 use super::sampling;
 use super::{BsdfSample, MAX_LAYERS, MAX_LOBES};
+use crate::optics::film_table::FilmTable;
 
 /// Where a lobe's albedo estimate comes from: two tables blended by `mix`.
 #[derive(Clone, Copy, Debug)]
@@ -96,6 +97,20 @@ pub struct LayeredBsdf<'a, S> {
     pub(super) exit_w: f32,
     /// The top interface's albedo table `E_t`.
     pub(super) exit_table: &'a Table<f32>,
+    /// The bottom layer as a thin film on the metal, where it is one.
+    pub(super) film: Option<FilmPoint<'a, S>>,
+}
+
+/// A thin film on the metal at one shading point ([`LayeredMaterial::with_thin_film`]): the
+/// BSDF is `(1 - c) f_layers + c F_metal tint D G / (4 μo μi)`, `c` the film's coherence.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct FilmPoint<'a, S> {
+    pub(super) table: &'a FilmTable,
+    pub(super) nm: f32,
+    pub(super) coherence: f32,
+    /// The metal's lobe shape and its Fresnel term against air.
+    pub(super) shape: Shape,
+    pub(super) fresnel: &'a LobeFresnel<S>,
 }
 
 impl<S: Spectrum> Clone for LayeredBsdf<'_, S> {
@@ -116,6 +131,7 @@ impl<S: Spectrum> fmt::Debug for LayeredBsdf<'_, S> {
             .field("diffuse_albedo", &self.diffuse_albedo)
             .field("exit_w", &self.exit_w)
             .field("exit_table", &self.exit_table)
+            .field("film_nm", &self.film.map(|p| p.nm))
             .finish()
     }
 }
@@ -134,6 +150,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
             diffuse_albedo: S::zero(),
             exit_w: 0.0,
             exit_table: &ZERO_TABLE,
+            film: None,
         }
     }
 
@@ -319,6 +336,11 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         };
         let mut f = S::zero();
         let mut pdf = 0.0f32;
+        // A thin film hands the layers over only the share it is not coherent.
+        let (film, keep) = match self.film {
+            Some(p) if F => (Some(p), 1.0 - p.coherence),
+            _ => (None, 1.0),
+        };
         for (k, l) in self.lobes().iter().enumerate() {
             let (v, pk) = l.shape.eval_pdf(wo, wi, h);
             if F {
@@ -326,7 +348,7 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
                 f = f.add(
                     l.weight
                         .mul(l.fresnel.eval_mix(cos_d, l.albedo.mix))
-                        .scale(v * c),
+                        .scale(v * c * keep),
                 );
             }
             if P {
@@ -334,7 +356,17 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
             }
         }
         if F {
-            f = f.add(self.diffuse.mul(yo).mul(yi));
+            f = f.add(self.diffuse.mul(yo).mul(yi).scale(keep));
+            if let Some(p) = film {
+                let (v, _) = p.shape.eval_pdf(wo, wi, h);
+                let tint = from_rgb::<S>(p.table.tint(p.nm, cos_d));
+                f = f.add(
+                    p.fresnel
+                        .eval_mix(cos_d, 0.0)
+                        .mul(tint)
+                        .scale(v * p.coherence),
+                );
+            }
         }
         if P {
             pdf += probs.0[MAX_LOBES] * wi.z * FRAC_1_PI;
@@ -429,6 +461,16 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     pub fn specular_lobe_count(&self) -> usize {
         self.count
     }
+}
+
+/// An RGB value in a three-channel spectrum (`with_thin_film` admits only those).
+#[inline(always)]
+fn from_rgb<S: Spectrum>(v: Vec3) -> S {
+    let mut s = S::splat(1.0);
+    for c in 0..S::CHANNELS.min(3) {
+        *s.channel_mut(c) = v[c];
+    }
+    s
 }
 
 /// Strictly above the horizon and finite.

@@ -11,11 +11,12 @@
 
 use crate::km::{Km, Optics};
 use crate::math::F4;
+use crate::optics::film_table::FilmTable;
 use crate::spectrum::Spectrum;
 
 use super::albedo::{integrate, Table};
 use super::fresnel;
-use super::layered::LayeredBsdf;
+use super::layered::{FilmPoint, LayeredBsdf};
 use super::lobes::{LobeFresnel, Shape};
 use super::microfacet::ALPHA_MIN;
 use super::phong::PHONG_MAX;
@@ -92,6 +93,8 @@ pub struct LayeredMaterial<S> {
     pub(super) count: usize,
     pub(super) layers: [LayerData<S>; MAX_LAYERS],
     pub(super) substrate: SubstrateData<S>,
+    /// The bottom layer's thin-film interference ([`LayeredMaterial::with_thin_film`]).
+    pub(super) film: Option<FilmTable>,
 }
 
 fn param(
@@ -418,7 +421,49 @@ impl<S: Spectrum> LayeredMaterial<S> {
             count,
             layers: data,
             substrate,
+            film: None,
         })
+    }
+
+    /// The same material with the interference colours of its bottom layer as a thin film
+    /// on the metal: `film` is that pair's table ([`FilmTable::new`], e.g. Cu₂O on copper).
+    ///
+    /// Where the bottom layer is the top one (nothing above it has thickness) and thinner than
+    /// [`FilmTable::max_thickness_nm`], the BSDF is `(1 - c) f + c F_metal tint D G / (4 μo
+    /// μi)`: `f` the layered BSDF, `c` the film's [`FilmTable::coherence`] (1 up to 150 nm, 0
+    /// from 300 nm), and the second term the metal's own microfacet lobe with its Fresnel
+    /// factor tinted by the film ([`FilmTable::tint`], at `wo · h`). The tint depends only on
+    /// the thickness and on `wo · h = wi · h`, so the BSDF stays reciprocal; `pdf` and
+    /// `sample`'s directions are unchanged (the metal's lobe is among the sampled ones, and
+    /// every lobe covers the hemisphere) and `sample` returns the same value as `eval`. At zero
+    /// thickness, and from the end of the table on, the material is exactly the one without a
+    /// film; as the film thickens its roughness averages the interference out before `c`
+    /// hands it to the layers.
+    ///
+    /// # Errors
+    ///
+    /// [`BsdfError::Parameter`] (field `thin_film`) unless the material has a layer, a
+    /// conductor substrate and three channels (RGB: the table is linear sRGB; spectral hosts
+    /// compute the film per band with [`crate::optics::thin_film`]).
+    pub fn with_thin_film(mut self, film: FilmTable) -> Result<Self, BsdfError> {
+        let conductor = matches!(self.substrate, SubstrateData::Conductor(_));
+        param(
+            Some(0),
+            "thin_film",
+            0,
+            S::CHANNELS as f32,
+            self.count > 0 && conductor && S::CHANNELS == 3,
+            "a layer over a conductor, in three (RGB) channels",
+        )?;
+        self.film = Some(film);
+        Ok(self)
+    }
+
+    /// Whether [`LayeredMaterial::with_thin_film`] gave the bottom layer a film.
+    #[inline]
+    #[must_use]
+    pub fn has_thin_film(&self) -> bool {
+        self.film.is_some()
     }
 
     /// Number of layers.
@@ -469,6 +514,20 @@ impl<S: Spectrum> LayeredMaterial<S> {
                     bsdf.physical(t, &w, &optics);
                 } else {
                     bsdf.classical(t, &w, &optics);
+                }
+                if let (Some(table), 0, SubstrateData::Conductor(m)) =
+                    (&self.film, t, &self.substrate)
+                {
+                    let nm = d[0] * 1000.0;
+                    if nm < FilmTable::max_thickness_nm() {
+                        bsdf.film = Some(FilmPoint {
+                            table,
+                            nm,
+                            coherence: FilmTable::coherence(nm),
+                            shape: Shape::Ggx(m.alpha),
+                            fresnel: &m.fresnel,
+                        });
+                    }
                 }
             }
         }

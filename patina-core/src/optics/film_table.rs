@@ -39,12 +39,16 @@ pub const THICKNESS_NODES: usize = 61;
 pub const THICKNESS_STEP_NM: f32 = 5.0;
 /// Cosine nodes: 0, 1/8, ..., 1.
 pub const COS_NODES: usize = 9;
+/// From this thickness on, [`FilmTable::coherence`] falls from 1 to 0 at the table's end.
+pub const FADE_START_NM: f32 = 150.0;
 
 /// The RGB reflectance of one film-on-metal pair over thickness and angle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilmTable {
     /// `rgb[i][j]`: thickness node `i`, cosine node `j`.
     rgb: [[Vec3; COS_NODES]; THICKNESS_NODES],
+    /// `rgb` over the bare metal's (`rgb[0]`) at the same angle: the film's tint.
+    tint: [[Vec3; COS_NODES]; THICKNESS_NODES],
     roughness: f32,
 }
 
@@ -55,6 +59,7 @@ impl FilmTable {
     pub fn new(film: &Nk, substrate: &Nk, roughness: f64) -> FilmTable {
         let weights = srgb_weights();
         let mut sums = [[[0.0f64; 3]; COS_NODES]; THICKNESS_NODES];
+
         for (band, weight) in weights.iter().enumerate() {
             let stack = FilmStack::in_air(
                 Complex::new(f64::from(film.n[band]), f64::from(film.k[band])),
@@ -72,8 +77,23 @@ impl FilmTable {
                 }
             }
         }
+        let mut tint = [[Vec3::ONE; COS_NODES]; THICKNESS_NODES];
+        // Node 0 stays exactly 1: without a film the metal is itself.
+        for i in 1..THICKNESS_NODES {
+            for j in 0..COS_NODES {
+                tint[i][j] = Vec3::from_array(core::array::from_fn(|c| {
+                    let bare = sums[0][j][c];
+                    if bare > 1e-6 {
+                        (sums[i][j][c] / bare) as f32
+                    } else {
+                        1.0
+                    }
+                }));
+            }
+        }
         FilmTable {
             rgb: sums.map(|row| row.map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32))),
+            tint,
             roughness: roughness as f32,
         }
     }
@@ -109,6 +129,37 @@ impl FilmTable {
         let (j, tj) = locate(cos_theta * (COS_NODES - 1) as f32, COS_NODES);
         let row = |i: usize| self.rgb[i][j].lerp(self.rgb[i][j + 1], tj);
         row(i).lerp(row(i + 1), ti)
+    }
+
+    /// The film's tint: its reflectance over the bare metal's at the same angle, per channel
+    /// (1 at zero thickness; constant beyond the table). A renderer multiplies its metal's
+    /// Fresnel factor by it to show the film on the metal.
+    #[inline]
+    #[must_use]
+    pub fn tint(&self, thickness_nm: f32, cos_theta: f32) -> Vec3 {
+        if thickness_nm.is_nan() || thickness_nm <= 0.0 {
+            return Vec3::ONE;
+        }
+        let (i, ti) = locate(thickness_nm / THICKNESS_STEP_NM, THICKNESS_NODES);
+        let (j, tj) = locate(cos_theta * (COS_NODES - 1) as f32, COS_NODES);
+        let row = |i: usize| self.tint[i][j].lerp(self.tint[i][j + 1], tj);
+        row(i).lerp(row(i + 1), ti)
+    }
+
+    /// How much of a film of this thickness is still a coherent film rather than a
+    /// Kubelka-Munk layer: 1 up to [`FADE_START_NM`], 0 from [`FilmTable::max_thickness_nm`]
+    /// on, a smoothstep between. By then the film's roughness has averaged its interference
+    /// out (the table's colours stop oscillating), so what is handed over is a film whose
+    /// reflections add as intensities, as the layer model's do.
+    #[inline]
+    #[must_use]
+    pub fn coherence(thickness_nm: f32) -> f32 {
+        let t = ((thickness_nm - FADE_START_NM) / (FilmTable::max_thickness_nm() - FADE_START_NM))
+            .clamp(0.0, 1.0);
+        if t.is_nan() {
+            return 1.0;
+        }
+        1.0 - t * t * (3.0 - 2.0 * t)
     }
 }
 

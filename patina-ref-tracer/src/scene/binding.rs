@@ -36,7 +36,12 @@ impl From<Coupling> for SpecularCoupling {
 impl Scene {
     /// The `patina_core` model of every scene material, in `self.materials` order: presets looked
     /// up and validated, albedo tables built (the costly, age-independent part of binding).
+    ///
+    /// Copper under cuprite also gets the young film's interference colours
+    /// ([`materials::cuprite_film`], [`LayeredMaterial::with_thin_film`]), tabulated once for
+    /// all such materials.
     pub fn material_models(&self) -> Result<Vec<LayeredMaterial<Vec3>>> {
+        let mut film: Option<patina_core::optics::film_table::FilmTable> = None;
         self.materials
             .iter()
             .map(|named| {
@@ -105,7 +110,18 @@ impl Scene {
                                 }
                             }
                         }
-                        (substrate, layers, l.coupling.into(), "layers")
+                        let copper =
+                            matches!(&l.substrate, super::Substrate::Preset(n) if n == "copper");
+                        let cuprite_first = l.layers.first().is_some_and(|x| x.preset == "cuprite");
+                        let material = LayeredMaterial::new(substrate, &layers, l.coupling.into())
+                            .map_err(|e| fail("layers", e.to_string()))?;
+                        if !(copper && cuprite_first) {
+                            return Ok(material);
+                        }
+                        let table = film.get_or_insert_with(materials::cuprite_film).clone();
+                        return material
+                            .with_thin_film(table)
+                            .map_err(|e| fail("layers", e.to_string()));
                     }
                 };
                 LayeredMaterial::new(substrate, &layers, coupling_model)
