@@ -6,7 +6,8 @@
 //!
 //! With no arguments this loads `examples/scenes/statue.toml` (Thorvaldsen's *Maria*, 3D scan
 //! by Geoffrey Marchal, CC BY 4.0), bakes the statue's texture-space incline and exposure maps
-//! once, ages the copper in urban air through 0, 1, 5, 20, 50 and 100 years, renders every age
+//! once, ages the copper in urban air through new, 2 days, 7 days (the interference colours of
+//! the first Cu₂O film: brassy yellow, then magenta), 1, 5, 20 and 100 years, renders every age
 //! at 512x512 and writes the frames, the thickness maps (EXR) and a labelled contact sheet under
 //! `out/copper_statue/`.
 //!
@@ -20,7 +21,7 @@
 //! ```text
 //! --resolution N      square image size in pixels            (512)
 //! --spp N             samples per pixel                      (8)
-//! --ages A,B,...      ages in years                          (0,1,5,20,50,100)
+//! --ages A,B,...      ages in years                          (0,0.005,0.02,1,5,20,100)
 //! --environment E     urban | marine | rural                 (urban)
 //! --program FILE      a growth program (`program = [...]`, optional `environment`),
 //!                     run after the environment at each age; see patina-ref-tracer's
@@ -67,7 +68,9 @@ impl Default for Options {
         Options {
             resolution: 512,
             spp: 8,
-            ages: vec![0.0, 1.0, 5.0, 20.0, 50.0, 100.0],
+            // 0.005 and 0.02 years are 2 and 7 days: 57 and 113 nm of cuprite in urban air
+            // (0.8 µm/yr^½, patina_maps::aging), two colours of its interference sequence.
+            ages: vec![0.0, 0.005, 0.02, 1.0, 5.0, 20.0, 100.0],
             environment: Environment::Urban,
             mesh: None,
             hdri: None,

@@ -428,10 +428,11 @@ impl<S: Spectrum> LayeredMaterial<S> {
     /// The same material with the interference colours of its bottom layer as a thin film
     /// on the metal: `film` is that pair's table ([`FilmTable::new`], e.g. Cu₂O on copper).
     ///
-    /// Where the bottom layer is the top one (nothing above it has thickness) and thinner than
-    /// [`FilmTable::max_thickness_nm`], the BSDF is `(1 - c) f + c F_metal tint D G / (4 μo
-    /// μi)`: `f` the layered BSDF, `c` the film's [`FilmTable::coherence`] (1 up to 150 nm, 0
-    /// from 300 nm), and the second term the metal's own microfacet lobe with its Fresnel
+    /// Where the bottom layer is thinner than [`FilmTable::max_thickness_nm`], the BSDF is
+    /// `(1 - c) f + c F_metal tint D G / (4 μo μi)`: `f` the layered BSDF, `c` the film's
+    /// [`FilmTable::coherence`] (1 up to 150 nm, 0 from 300 nm) times `1 - w` of every layer
+    /// above it (`w` its optical presence, module docs of [`crate::bsdf`]: a sub-nanometre
+    /// crust leaves the film as it is, a quarter-wave one hides it), and the second term the metal's own microfacet lobe with its Fresnel
     /// factor tinted by the film ([`FilmTable::tint`], at `wo · h`). The tint depends only on
     /// the thickness and on `wo · h = wi · h`, so the BSDF stays reciprocal; `pdf` and
     /// `sample`'s directions are unchanged (the metal's lobe is among the sampled ones, and
@@ -515,15 +516,17 @@ impl<S: Spectrum> LayeredMaterial<S> {
                 } else {
                     bsdf.classical(t, &w, &optics);
                 }
-                if let (Some(table), 0, SubstrateData::Conductor(m)) =
-                    (&self.film, t, &self.substrate)
-                {
+                if let (Some(table), SubstrateData::Conductor(m)) = (&self.film, &self.substrate) {
                     let nm = d[0] * 1000.0;
-                    if nm < FilmTable::max_thickness_nm() {
+                    // Layers above the film hide it as they become optically present: a
+                    // sub-nanometre crust changes nothing, a quarter-wave one takes over.
+                    let above: f32 = w[1..=t].iter().map(|w| 1.0 - w).product();
+                    let coherence = FilmTable::coherence(nm) * above;
+                    if nm > 0.0 && nm < FilmTable::max_thickness_nm() && coherence > 0.0 {
                         bsdf.film = Some(FilmPoint {
                             table,
                             nm,
-                            coherence: FilmTable::coherence(nm),
+                            coherence,
                             shape: Shape::Ggx(m.alpha),
                             fresnel: &m.fresnel,
                         });
