@@ -4,6 +4,7 @@
 //! A stream of 1024 shading points over eight materials is drawn once from a hash. The
 //! materials are the four couplings of copper / cuprite / brochantite, a 4-layer stack, copper
 //! under cuprite alone, copper under cuprite and atacamite, and brochantite on a white diffuser.
+//! The `young_*` benches time copper under 0-300 nm of cuprite without and with its thin film.
 //! A quarter of the layers at a point are absent (thickness 0), as on a half-aged surface. So
 //! nothing is a compile-time constant, the materials' tables are loads, and the branches see a
 //! renderer's variety.
@@ -283,4 +284,75 @@ fn bare_copper_sample(b: divan::Bencher) {
     bench_kernel(b, &bare_copper(), &[0; 4], |bsdf, p| {
         bsdf.sample(p.wo, p.lobe_u, p.u)
     });
+}
+
+/// Copper under a young cuprite film (0-300 nm drawn per point, every coupling), without
+/// and with the film's interference colours ([`LayeredMaterial::with_thin_film`]): what the
+/// film costs where it is active.
+fn young_film(with_film: bool) -> (Vec<LayeredMaterial<Vec3>>, Vec<Point>) {
+    let table = materials::cuprite_film();
+    let materials: Vec<_> = [
+        SpecularCoupling::DorseyHanrahan,
+        SpecularCoupling::Pharr,
+        SpecularCoupling::RatioSquared,
+        SpecularCoupling::Physical,
+    ]
+    .into_iter()
+    .map(|c| {
+        let m = materials::copper_under(&[materials::Mineral::Cuprite], c).unwrap();
+        if with_film {
+            m.with_thin_film(table.clone()).unwrap()
+        } else {
+            m
+        }
+    })
+    .collect();
+    let mut pts = points(&[1; 4]);
+    for (i, p) in pts.iter_mut().enumerate() {
+        p.thickness[0] = 0.3 * hash01(i, 80);
+    }
+    (materials, pts)
+}
+
+fn bench_young_film(b: divan::Bencher, with_film: bool, eval: bool) {
+    let (materials, pts) = young_film(with_film);
+    let bsdfs = bsdfs(&materials, &pts);
+    let mut i = 0usize;
+    if eval {
+        b.bench_local(|| {
+            i = (i + 1) & (POINTS - 1);
+            let p = &black_box(&pts)[i];
+            black_box(&bsdfs)[i].eval(p.wo, p.wi)
+        });
+    } else {
+        b.bench_local(|| {
+            i = (i + 1) & (POINTS - 1);
+            let p = &black_box(&pts)[i];
+            black_box(black_box(&materials)[p.material].at(&p.thickness))
+        });
+    }
+}
+
+/// `at()` of copper under 0-300 nm of cuprite, no film.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn young_at(b: divan::Bencher) {
+    bench_young_film(b, false, false);
+}
+
+/// `at()` of the same points with the film's interference.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn young_at_film(b: divan::Bencher) {
+    bench_young_film(b, true, false);
+}
+
+/// `eval` of copper under 0-300 nm of cuprite, no film.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn young_eval(b: divan::Bencher) {
+    bench_young_film(b, false, true);
+}
+
+/// `eval` of the same points with the film's interference.
+#[divan::bench(sample_size = 1024, sample_count = 200)]
+fn young_eval_film(b: divan::Bencher) {
+    bench_young_film(b, true, true);
 }
