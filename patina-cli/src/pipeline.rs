@@ -137,11 +137,14 @@ pub fn age_and_render(
         (Some(e), Some(_)) => format!("COPPER AGING, {} AIR + PROGRAM", env_label(e)),
         (None, _) => "COPPER, GROWTH PROGRAM".to_string(),
     };
+    // At most eight frames a row, the rows as even as the count allows (7 in one row, 9 as 5 + 4).
+    let n = thumbnails.len().max(1);
+    let columns = n.div_ceil(n.div_ceil(8)) as u32;
     let sheet = contact_sheet(
         &thumbnails,
         camera.width(),
         camera.height(),
-        thumbnails.len().min(6) as u32,
+        columns,
         &title,
         credit,
     )?;
