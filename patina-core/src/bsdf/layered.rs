@@ -329,19 +329,25 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     ) -> (S, f32) {
         let h = (wo + wi).normalize_or(Vec3::Z);
         let cos_d = wo.dot(h);
-        let (xi, yi) = if F {
+        // A thin film hands the layers over only the share it is not coherent.
+        let (film, keep) = match self.film {
+            Some(p) if F => (Some(p), 1.0 - p.coherence),
+            _ => (None, 1.0),
+        };
+        let (xi, yi) = if F && keep > 0.0 {
             self.exits(wi.z)
         } else {
             (1.0, S::splat(1.0))
         };
         let mut f = S::zero();
         let mut pdf = 0.0f32;
-        // A thin film hands the layers over only the share it is not coherent.
-        let (film, keep) = match self.film {
-            Some(p) if F => (Some(p), 1.0 - p.coherence),
-            _ => (None, 1.0),
+        // A fully coherent film leaves the layers nothing: `eval` skips them.
+        let lobes = if !P && keep == 0.0 {
+            &[][..]
+        } else {
+            self.lobes()
         };
-        for (k, l) in self.lobes().iter().enumerate() {
+        for (k, l) in lobes.iter().enumerate() {
             let (v, pk) = l.shape.eval_pdf(wo, wi, h);
             if F {
                 let c = if l.coupled { xo * xi } else { 1.0 };
@@ -355,8 +361,10 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
                 pdf += probs.0[k] * pk;
             }
         }
-        if F {
+        if F && keep > 0.0 {
             f = f.add(self.diffuse.mul(yo).mul(yi).scale(keep));
+        }
+        if F {
             if let Some(p) = film {
                 let (v, _) = p.shape.eval_pdf(wo, wi, h);
                 let tint = from_rgb::<S>(p.table.tint(p.nm, cos_d));
@@ -386,7 +394,12 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         let (Some(wo), Some(wi)) = (unit(wo), unit(wi)) else {
             return S::zero();
         };
-        let xo = self.exits(wo.z);
+        // A fully coherent film needs none of the layers' factors.
+        let xo = if self.film.is_some_and(|p| p.coherence >= 1.0) {
+            (1.0, S::splat(1.0))
+        } else {
+            self.exits(wo.z)
+        };
         self.evaluate::<true, false>(wo, wi, xo, &([0.0; MAX_LOBES + 1], 1.0))
             .0
     }
