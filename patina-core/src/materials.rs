@@ -46,6 +46,22 @@
 //! assert_eq!(bsdf.specular_lobe_count(), 3); // brochantite, cuprite, copper
 //! # Ok::<(), patina_core::BsdfError>(())
 //! ```
+//!
+//! With the first weeks' interference colours of the cuprite film ([`cuprite_film`], built
+//! once per material):
+//!
+//! ```
+//! use patina_core::glam::Vec3;
+//! use patina_core::materials::{copper_under, cuprite_film, Mineral};
+//! use patina_core::SpecularCoupling;
+//!
+//! let young = copper_under(&[Mineral::Cuprite], SpecularCoupling::Physical)?
+//!     .with_thin_film(cuprite_film())?;
+//! // 20 nm of Cu₂O: the mirror reflection turns deep red.
+//! let f = young.at(&[0.02]).eval(Vec3::Z, Vec3::Z);
+//! assert!(f.x > 3.0 * f.y && f.x > 3.0 * f.z);
+//! # Ok::<(), patina_core::BsdfError>(())
+//! ```
 
 use glam::Vec3;
 
