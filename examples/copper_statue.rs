@@ -69,7 +69,11 @@ impl Default for Options {
             resolution: 512,
             spp: 8,
             // 0.005 and 0.02 years are 2 and 7 days: 57 and 113 nm of cuprite in urban air
-            // (0.8 µm/yr^½, patina_maps::aging), two colours of its interference sequence.
+            // (0.8 µm/yr^½, patina_maps::aging), two colours of its interference sequence. The
+            // copper industry's account agrees on the pace: "within a few days of exposure ...
+            // the surface begins to oxidise, changing its colour to chestnut brown" (Copper
+            // Alliance, copper.fyi, "How do copper and copper alloy surfaces evolve in outdoor
+            // conditions").
             ages: vec![0.0, 0.005, 0.02, 1.0, 5.0, 20.0, 100.0],
             environment: Environment::Urban,
             mesh: None,
