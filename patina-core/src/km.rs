@@ -512,7 +512,7 @@ pub(crate) fn over4(top: Optics4, below: Optics4) -> Optics4 {
 mod tests {
     use super::*;
     use glam::Vec3;
-    use proptest::prelude::*;
+    use patina_testkit::{check, Rng};
     extern crate std;
     use std::string::ToString;
 
@@ -703,66 +703,117 @@ mod tests {
         }
     }
 
-    fn optics_strategy() -> impl Strategy<Value = Optics<f32>> {
-        (0.0f32..10.0, 0.0f32..10.0, 0.0f32..5.0)
-            .prop_map(|(k, s, d)| Km::new_unchecked(k, s).optics(d))
+    /// A random layer's optics: K, S in 0..10, thickness in 0..5.
+    fn random_optics(rng: &mut Rng) -> Optics<f32> {
+        let (k, s, d) = (
+            rng.f32_in(0.0..10.0),
+            rng.f32_in(0.0..10.0),
+            rng.f32_in(0.0..5.0),
+        );
+        Km::new_unchecked(k, s).optics(d)
     }
 
-    /// Magnitudes across the whole f32 range the API promises (0 to 1e30), log-uniform.
-    fn magnitude() -> impl Strategy<Value = f32> {
-        prop_oneof![
-            Just(0.0f32),
-            (-40.0f32..30.0).prop_map(|e| 10f32.powf(e)),
-            0.0f32..4.0,
-        ]
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(4000))]
-
-        #[test]
-        fn single_layer_is_bounded_and_finite(k in magnitude(), s in magnitude(), d in magnitude()) {
-            let (r, t) = layer_rt(k, s, d);
-            prop_assert!(r.is_finite() && t.is_finite(), "k={} s={} d={} -> {} {}", k, s, d, r, t);
-            prop_assert!(r >= 0.0 && t >= 0.0);
-            prop_assert!(r + t <= 1.0 + 1e-6, "r+t = {}", r + t);
+    /// Magnitudes across the whole f32 range the API promises (0 to 1e30), log-uniform: zero,
+    /// 10^(-40..30) or 0..4, each a third of the time.
+    fn magnitude(rng: &mut Rng) -> f32 {
+        match rng.below(3) {
+            0 => 0.0,
+            1 => 10f32.powf(rng.f32_in(-40.0..30.0)),
+            _ => rng.f32_in(0.0..4.0),
         }
+    }
 
-        #[test]
-        fn single_layer_matches_f64_textbook(k in 0.0f32..40.0, s in 0.0f32..40.0, d in 0.0f32..5.0) {
+    /// Each property below runs on 4000 random cases.
+    const CASES: usize = 4000;
+
+    #[test]
+    fn single_layer_is_bounded_and_finite() {
+        let input = |rng: &mut Rng| (magnitude(rng), magnitude(rng), magnitude(rng));
+        check(0x4b4d_0001, CASES, input, |&(k, s, d)| {
+            let (r, t) = layer_rt(k, s, d);
+            assert!(
+                r.is_finite() && t.is_finite(),
+                "k={} s={} d={} -> {} {}",
+                k,
+                s,
+                d,
+                r,
+                t
+            );
+            assert!(r >= 0.0 && t >= 0.0);
+            assert!(r + t <= 1.0 + 1e-6, "r+t = {}", r + t);
+        });
+    }
+
+    #[test]
+    fn single_layer_matches_f64_textbook() {
+        let input = |rng: &mut Rng| {
+            (
+                rng.f32_in(0.0..40.0),
+                rng.f32_in(0.0..40.0),
+                rng.f32_in(0.0..5.0),
+            )
+        };
+        check(0x4b4d_0002, CASES, input, |&(k, s, d)| {
             let (r, t) = layer_rt(k, s, d);
             let (r64, t64) = textbook(k as f64, s as f64, d as f64);
             // f32 evaluation against f64: 2e-6 absolute, or 1e-4 relative for tiny T
             // (T spans many decades as it underflows).
-            prop_assert!((r as f64 - r64).abs() < 2e-6, "r {} vs {}", r, r64);
-            prop_assert!((t as f64 - t64).abs() < 2e-6 + 1e-4 * t64, "t {} vs {}", t, t64);
-        }
+            assert!((r as f64 - r64).abs() < 2e-6, "r {} vs {}", r, r64);
+            assert!(
+                (t as f64 - t64).abs() < 2e-6 + 1e-4 * t64,
+                "t {} vs {}",
+                t,
+                t64
+            );
+        });
+    }
 
-        #[test]
-        fn composition_is_associative(a in optics_strategy(), b in optics_strategy(), c in optics_strategy()) {
+    #[test]
+    fn composition_is_associative() {
+        let input = |rng: &mut Rng| (random_optics(rng), random_optics(rng), random_optics(rng));
+        check(0x4b4d_0003, CASES, input, |&(a, b, c)| {
             let left = a.over(b).over(c);
             let right = a.over(b.over(c));
-            prop_assert!((left.r - right.r).abs() < 1e-5);
-            prop_assert!((left.r_below - right.r_below).abs() < 1e-5);
-            prop_assert!((left.t - right.t).abs() < 1e-5);
-        }
+            assert!((left.r - right.r).abs() < 1e-5);
+            assert!((left.r_below - right.r_below).abs() < 1e-5);
+            assert!((left.t - right.t).abs() < 1e-5);
+        });
+    }
 
-        #[test]
-        fn composition_is_bounded(a in optics_strategy(), b in optics_strategy(), sub in 0.0f32..=1.0) {
+    #[test]
+    fn composition_is_bounded() {
+        let input = |rng: &mut Rng| {
+            (
+                random_optics(rng),
+                random_optics(rng),
+                rng.f32_in_inclusive(0.0..=1.0),
+            )
+        };
+        check(0x4b4d_0004, CASES, input, |&(a, b, sub)| {
             let o = a.over(b.over(Optics::opaque(sub)));
-            prop_assert!(o.r >= 0.0 && o.r <= 1.0 && o.t == 0.0);
+            assert!(o.r >= 0.0 && o.r <= 1.0 && o.t == 0.0);
             let free = a.over(b);
-            prop_assert!(free.r + free.t <= 1.0 + 1e-5);
-            prop_assert!(free.r_below + free.t <= 1.0 + 1e-5);
-        }
+            assert!(free.r + free.t <= 1.0 + 1e-5);
+            assert!(free.r_below + free.t <= 1.0 + 1e-5);
+        });
+    }
 
-        #[test]
-        fn spectral_channels_are_independent(k in 0.0f32..10.0, s in 0.0f32..10.0, d in 0.0f32..5.0) {
+    #[test]
+    fn spectral_channels_are_independent() {
+        let input = |rng: &mut Rng| {
+            (
+                rng.f32_in(0.0..10.0),
+                rng.f32_in(0.0..10.0),
+                rng.f32_in(0.0..5.0),
+            )
+        };
+        check(0x4b4d_0005, CASES, input, |&(k, s, d)| {
             let one = Km::new_unchecked(k, s).optics(d);
             let rgb = Km::new_unchecked(Vec3::splat(k), Vec3::splat(s)).optics(d);
             let bands = Km::new_unchecked([k; 16], [s; 16]).optics(d);
-            prop_assert_eq!(rgb.r, Vec3::splat(one.r));
-            prop_assert_eq!(bands.t, [one.t; 16]);
-        }
+            assert_eq!(rgb.r, Vec3::splat(one.r));
+            assert_eq!(bands.t, [one.t; 16]);
+        });
     }
 }

@@ -222,7 +222,7 @@ pub fn mean_total(layers: &LayerMaps, geom: &GeomMaps) -> f32 {
 mod tests {
     use super::*;
     use crate::growth::RandomDeposition;
-    use proptest::prelude::*;
+    use patina_testkit::{check, Rng};
 
     /// A rough 3-layer stack on a 40x30 map with a hole in the coverage.
     fn stack(seed: u64) -> (LayerMaps, GeomMaps) {
@@ -267,11 +267,19 @@ mod tests {
         assert_eq!(c, [0.0, 0.0, 0.0]);
     }
 
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Each property below runs on 24 random cases, each on a random stack (seed 0..1000).
+    const CASES: usize = 24;
 
-        #[test]
-        fn erode_a_then_b_is_erode_a_plus_b(a in 0.0f32..3.0, b in 0.0f32..3.0, seed in 0u64..1000) {
+    #[test]
+    fn erode_a_then_b_is_erode_a_plus_b() {
+        let input = |rng: &mut Rng| {
+            (
+                rng.f32_in(0.0..3.0),
+                rng.f32_in(0.0..3.0),
+                rng.u64_in(0..1000),
+            )
+        };
+        check(0x4f50_0001, CASES, input, |&(a, b, seed)| {
             let (mut one, g) = stack(seed);
             let mut two = one.clone();
             erode(&mut one, Amount::Uniform(a), &g).unwrap();
@@ -279,40 +287,49 @@ mod tests {
             erode(&mut two, Amount::Uniform(a + b), &g).unwrap();
             assert_close(&one, &two, 2e-5);
             assert_non_negative(&one);
-        }
+        });
+    }
 
-        #[test]
-        fn coat_then_erode_restores(a in 0.0f32..5.0, seed in 0u64..1000) {
+    #[test]
+    fn coat_then_erode_restores() {
+        let input = |rng: &mut Rng| (rng.f32_in(0.0..5.0), rng.u64_in(0..1000));
+        check(0x4f50_0002, CASES, input, |&(a, seed)| {
             let (orig, g) = stack(seed);
             let mut lm = orig.clone();
             coat(&mut lm, 2, Amount::Uniform(a), &g).unwrap();
             erode(&mut lm, Amount::Uniform(a), &g).unwrap();
             assert_close(&lm, &orig, 2e-5);
-        }
+        });
+    }
 
-        #[test]
-        fn polish_is_idempotent(level in 0.0f32..4.0, seed in 0u64..1000) {
+    #[test]
+    fn polish_is_idempotent() {
+        let input = |rng: &mut Rng| (rng.f32_in(0.0..4.0), rng.u64_in(0..1000));
+        check(0x4f50_0003, CASES, input, |&(level, seed)| {
             let (mut lm, g) = stack(seed);
             polish(&mut lm, level, &g).unwrap();
             let once = lm.clone();
             polish(&mut lm, level, &g).unwrap();
             assert_eq!(lm, once);
             assert_non_negative(&lm);
-        }
+        });
+    }
 
-        #[test]
-        fn fill_then_polish_is_level(level in 0.0f32..5.0, seed in 0u64..1000) {
+    #[test]
+    fn fill_then_polish_is_level() {
+        let input = |rng: &mut Rng| (rng.f32_in(0.0..5.0), rng.u64_in(0..1000));
+        check(0x4f50_0004, CASES, input, |&(level, seed)| {
             let (mut lm, g) = stack(seed);
             fill(&mut lm, 2, level, &g).unwrap();
             polish(&mut lm, level, &g).unwrap();
             for y in 0..lm.height() {
                 for x in 0..lm.width() {
                     if g.coverage.get(x, y) {
-                        prop_assert!((lm.total(x, y) - level).abs() < 1e-5);
+                        assert!((lm.total(x, y) - level).abs() < 1e-5);
                     }
                 }
             }
-        }
+        });
     }
 
     #[test]
