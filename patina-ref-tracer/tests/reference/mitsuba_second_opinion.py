@@ -1,5 +1,5 @@
 # Second opinion from Mitsuba 3 (Jakob et al., https://mitsuba-renderer.org) on two of the
-# closed-form cases of tests/transport.rs: a diffuse sphere (analytic and the 528-triangle
+# closed-form cases of tests/integration/transport.rs: a diffuse sphere (analytic and the 528-triangle
 # flat-shaded mesh) under a constant sky at one bounce, and a diffuse plane under sky and sun.
 # Not part of CI. Run with:  python3 -m venv v && v/bin/pip install mitsuba numpy &&
 #                           v/bin/python mitsuba_second_opinion.py
@@ -13,7 +13,7 @@ import mitsuba as mi
 mi.set_variant('scalar_rgb')
 
 def uv_sphere_ply(path, slices=24, stacks=12, r=1.0):
-    # Same 528-triangle flat-shaded sphere as patina-ref-tracer/tests/shapes (per-face vertices).
+    # Same 528-triangle flat-shaded sphere as patina-ref-tracer/tests/integration/shapes.rs (per-face vertices).
     def pt(i, j):
         th = math.pi * j / stacks; ph = 2 * math.pi * i / slices
         return (r*math.sin(th)*math.cos(ph), r*math.cos(th), -r*math.sin(th)*math.sin(ph))

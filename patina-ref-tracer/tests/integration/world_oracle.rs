@@ -25,14 +25,14 @@
 //! rays, 80% for grazing and nearly parallel ones). A self-hit at the origin of a ray that
 //! starts on a surface is accepted and counted but not bounded: every such ray has one.
 
-mod shapes;
+use crate::shapes;
 
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::shapes::TestRng;
 use glam::{DVec3, Vec3};
 use patina_ref_tracer::geometry::{Hit, Mesh, Plane, Ray, Sphere, World, WorldBuilder};
-use shapes::TestRng;
 
 /// One primitive as the oracle sees it: which object and primitive the world would report.
 #[derive(Clone, Copy, Debug)]

@@ -23,7 +23,7 @@
 //! within 4 standard errors plus a stated floor for float rounding or known bias. For cases where
 //! the renderer's estimator happens to have zero variance the floor alone applies.
 
-mod shapes;
+use crate::shapes;
 
 use std::f64::consts::PI;
 
