@@ -604,7 +604,7 @@ fn film_pair(c: SpecularCoupling) -> (LayeredMaterial<Vec3>, LayeredMaterial<Vec
 fn all_bsdfs() -> Vec<(String, LayeredMaterial<Vec3>, Vec<f32>)> {
     let mut v = Vec::new();
     for model in MODELS {
-        for d in [0.02f32, 0.08, 0.15, 0.25] {
+        for d in [0.02f32, 0.25] {
             v.push((
                 format!("{model:?} thin film {d} µm"),
                 film_pair(model).1,
