@@ -17,9 +17,6 @@
 //!   for which a layer of the reference thickness [`KmFit::reference_um`] transmits the
 //!   integrated transmittance `T_c = Σ w_c T(λ)`, so the layer hides what is below at the
 //!   measured rate. `K_c` follows from `R∞_c` and `S_c`.
-//! - [`km_from_hiding`]: for a colour without absorption data (the green minerals), `S` per
-//!   channel such that a given thickness over black reaches a given fraction of `R∞`
-//!   (docs/reference.md §4).
 
 use super::cie::{srgb_weights, to_srgb_with};
 use super::measured::Nk;
@@ -201,17 +198,8 @@ pub fn km_from_reflectance(r_inf: &Bands, absorption: &Bands) -> Result<KmFit, D
         let rgb = to_srgb_with(&weights, t);
         0.2126 * rgb.x + 0.7152 * rgb.y + 0.0722 * rgb.z
     };
-    // Bisection on log d for luminance transmittance 1/2 (it falls monotonically with d).
-    let (mut lo, mut hi) = (1e-4f32, 1e3f32);
-    for _ in 0..60 {
-        let mid = libm::sqrtf(lo * hi);
-        if luminance(&transmittance_at(mid)) > 0.5 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let reference_um = libm::sqrtf(lo * hi);
+    // Luminance transmittance falls monotonically with d.
+    let reference_um = log_bisect(1e-4, 1e3, |d| luminance(&transmittance_at(d)) > 0.5);
     let transmittance = to_srgb_with(&weights, &transmittance_at(reference_um));
     let r_rgb = to_srgb_with(&weights, r_inf);
     let mut k = Vec3::ZERO;
@@ -231,16 +219,9 @@ pub fn km_from_reflectance(r_inf: &Bands, absorption: &Bands) -> Result<KmFit, D
         }
         let ratio = (1.0 - r_rgb[c]) * (1.0 - r_rgb[c]) / (2.0 * r_rgb[c]); // K/S
                                                                             // T(d) of a layer with fixed K/S falls monotonically as S grows.
-        let (mut lo, mut hi) = (1e-6f32, 1e6f32);
-        for _ in 0..80 {
-            let mid = libm::sqrtf(lo * hi);
-            if layer_rt(ratio * mid, mid, reference_um).1 > transmittance[c] {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        s[c] = libm::sqrtf(lo * hi);
+        s[c] = log_bisect(1e-6, 1e6, |s| {
+            layer_rt(ratio * s, s, reference_um).1 > transmittance[c]
+        });
         k[c] = ratio * s[c];
     }
     Ok(KmFit {
@@ -251,43 +232,18 @@ pub fn km_from_reflectance(r_inf: &Bands, absorption: &Bands) -> Result<KmFit, D
     })
 }
 
-/// `K`, `S` per channel for an internal `R∞` such that `thickness_um` over black reflects
-/// `fraction` of `R∞` (docs/reference.md §4; the rule of the green stand-ins).
-///
-/// # Errors
-///
-/// [`DeriveError::OutOfGamut`] if a channel of `r_inf` is outside (0, 1).
-pub fn km_from_hiding(
-    r_inf: Vec3,
-    thickness_um: f32,
-    fraction: f32,
-) -> Result<Km<Vec3>, DeriveError> {
-    let mut k = Vec3::ZERO;
-    let mut s = Vec3::ZERO;
-    for c in 0..3 {
-        let r = r_inf[c];
-        if !(r > 0.0 && r < 1.0) {
-            return Err(DeriveError::OutOfGamut {
-                quantity: "R∞",
-                channel: c,
-                value: r,
-            });
+/// The `x` in `[lo, hi]` where `below(x)` turns from true to false, by bisection on `log x`
+/// (80 halvings: far below f32's resolution over twelve decades).
+fn log_bisect(mut lo: f32, mut hi: f32, below: impl Fn(f32) -> bool) -> f32 {
+    for _ in 0..80 {
+        let mid = libm::sqrtf(lo * hi);
+        if below(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
         }
-        let ratio = (1.0 - r) * (1.0 - r) / (2.0 * r);
-        // R(d) over black of a layer with fixed K/S rises monotonically with S.
-        let (mut lo, mut hi) = (1e-6f32, 1e6f32);
-        for _ in 0..80 {
-            let mid = libm::sqrtf(lo * hi);
-            if layer_rt(ratio * mid, mid, thickness_um).0 < fraction * r {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        s[c] = libm::sqrtf(lo * hi);
-        k[c] = ratio * s[c];
     }
-    Ok(Km::new_unchecked(k, s))
+    libm::sqrtf(lo * hi)
 }
 
 /// The spectral `S(λ) = 2 R∞ K / (1 - R∞)²` of [`km_from_reflectance`], for spectral hosts.

@@ -125,10 +125,7 @@ impl FilmTable {
     #[inline]
     #[must_use]
     pub fn reflectance(&self, thickness_nm: f32, cos_theta: f32) -> Vec3 {
-        let (i, ti) = locate(thickness_nm / THICKNESS_STEP_NM, THICKNESS_NODES);
-        let (j, tj) = locate(cos_theta * (COS_NODES - 1) as f32, COS_NODES);
-        let row = |i: usize| self.rgb[i][j].lerp(self.rgb[i][j + 1], tj);
-        row(i).lerp(row(i + 1), ti)
+        bilinear(&self.rgb, thickness_nm, cos_theta)
     }
 
     /// The film's tint: its reflectance over the bare metal's at the same angle, per channel
@@ -140,10 +137,7 @@ impl FilmTable {
         if thickness_nm.is_nan() || thickness_nm <= 0.0 {
             return Vec3::ONE;
         }
-        let (i, ti) = locate(thickness_nm / THICKNESS_STEP_NM, THICKNESS_NODES);
-        let (j, tj) = locate(cos_theta * (COS_NODES - 1) as f32, COS_NODES);
-        let row = |i: usize| self.tint[i][j].lerp(self.tint[i][j + 1], tj);
-        row(i).lerp(row(i + 1), ti)
+        bilinear(&self.tint, thickness_nm, cos_theta)
     }
 
     /// How much of a film of this thickness is still a coherent film rather than a
@@ -161,6 +155,19 @@ impl FilmTable {
         }
         1.0 - t * t * (3.0 - 2.0 * t)
     }
+}
+
+/// A table over the nodes, interpolated bilinearly at `(thickness_nm, cos_theta)`.
+#[inline]
+fn bilinear(
+    table: &[[Vec3; COS_NODES]; THICKNESS_NODES],
+    thickness_nm: f32,
+    cos_theta: f32,
+) -> Vec3 {
+    let (i, ti) = locate(thickness_nm / THICKNESS_STEP_NM, THICKNESS_NODES);
+    let (j, tj) = locate(cos_theta * (COS_NODES - 1) as f32, COS_NODES);
+    let row = |i: usize| table[i][j].lerp(table[i][j + 1], tj);
+    row(i).lerp(row(i + 1), ti)
 }
 
 /// The cell `k` (`k + 1 < n`) holding the continuous index `x`, and the position in it.

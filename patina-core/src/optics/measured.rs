@@ -69,10 +69,7 @@ impl Nk {
     /// Normal-incidence reflectance `((n - 1)² + k²) / ((n + 1)² + k²)` against air, per band.
     #[must_use]
     pub fn normal_reflectance(&self) -> Bands {
-        core::array::from_fn(|i| {
-            let (n, k) = (self.n[i], self.k[i]);
-            ((n - 1.0) * (n - 1.0) + k * k) / ((n + 1.0) * (n + 1.0) + k * k)
-        })
+        crate::bsdf::fresnel::conductor(1.0, self.n, self.k)
     }
 }
 
