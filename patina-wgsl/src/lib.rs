@@ -75,22 +75,91 @@ use core::fmt;
 
 use patina_core::bsdf::export::{FresnelParams, LobeParams, SubstrateParams, ALBEDO_TABLE_SIZE};
 use patina_core::bsdf::{LayeredMaterial, SpecularCoupling, MAX_LAYERS};
+use patina_core::optics::film_table::{self, FilmTable};
 use patina_core::spectrum::Spectrum;
 
+/// Walks `src`, blanking naga_oil directive lines: a line whose first non-blank character is
+/// `#`, through the `}` that closes a multi-line `#import` list. Line breaks always stay, so
+/// line numbers in naga's messages are the files' own. Writes the kept bytes to `out` when
+/// `write`, and returns how many there are. WGSL has no other use for `#`.
+const fn strip_directives(src: &[u8], out: &mut [u8], write: bool) -> usize {
+    let mut n = 0;
+    let mut i = 0;
+    let mut line_start = true;
+    let mut in_directive = false;
+    let mut depth = 0usize;
+    while i < src.len() {
+        let b = src[i];
+        if line_start && !in_directive {
+            let mut j = i;
+            while j < src.len() && (src[j] == b' ' || src[j] == b'\t') {
+                j += 1;
+            }
+            in_directive = j < src.len() && src[j] == b'#';
+        }
+        line_start = b == b'\n';
+        if in_directive {
+            match b {
+                b'{' => depth += 1,
+                b'}' => depth = depth.saturating_sub(1),
+                b'\n' if depth == 0 => in_directive = false,
+                _ => {}
+            }
+        }
+        if !in_directive || b == b'\n' {
+            if write {
+                out[n] = b;
+            }
+            n += 1;
+        }
+        i += 1;
+    }
+    n
+}
+
+/// [`strip_directives`] into an array of exactly the kept length.
+const fn stripped<const N: usize>(src: &str) -> [u8; N] {
+    let mut out = [0u8; N];
+    let n = strip_directives(src.as_bytes(), &mut out, true);
+    assert!(n == N);
+    out
+}
+
+/// A WGSL source without its naga_oil directives, as a `&'static str` computed at compile
+/// time (no build script, no allocation): what plain naga and wgpu accept.
+macro_rules! plain_wgsl {
+    ($src:expr) => {{
+        const SRC: &str = $src;
+        const N: usize = strip_directives(SRC.as_bytes(), &mut [], false);
+        const BYTES: [u8; N] = stripped::<N>(SRC);
+        match core::str::from_utf8(&BYTES) {
+            Ok(s) => s,
+            Err(_) => panic!("blanking ASCII lines keeps UTF-8 valid"),
+        }
+    }};
+}
+
+/// The WGSL files, with their naga_oil directives (`#define_import_path`, `#import`).
+const TYPES_SRC: &str = include_str!("../wgsl/types.wgsl");
+const KM_SRC: &str = include_str!("../wgsl/km.wgsl");
+const LOBES_SRC: &str = include_str!("../wgsl/lobes.wgsl");
+const BSDF_SRC: &str = include_str!("../wgsl/bsdf.wgsl");
+const BINDINGS_SRC: &str = include_str!("../wgsl/bindings.wgsl");
+
 /// Constants and the material layout (`PatinaMaterial`, `PatinaLayer`, `PatinaMetal`).
-pub const TYPES: &str = include_str!("../wgsl/types.wgsl");
+pub const TYPES: &str = plain_wgsl!(TYPES_SRC);
 /// Kubelka-Munk layer optics and composition (`patina_layer_optics`, `patina_over`); needs
 /// [`TYPES`].
-pub const KM: &str = include_str!("../wgsl/km.wgsl");
+pub const KM: &str = plain_wgsl!(KM_SRC);
 /// Fresnel terms, GGX and Phong lobes, samplers; needs [`TYPES`].
-pub const LOBES: &str = include_str!("../wgsl/lobes.wgsl");
+pub const LOBES: &str = plain_wgsl!(LOBES_SRC);
 /// The layered BSDF (`patina_at`, `patina_eval`, `patina_pdf`, `patina_sample`); needs
 /// [`TYPES`], [`KM`], [`LOBES`] and a `patina_table` function.
-pub const BSDF: &str = include_str!("../wgsl/bsdf.wgsl");
+pub const BSDF: &str = plain_wgsl!(BSDF_SRC);
 /// A default `patina_table`: a storage buffer of `f32` at `@group(0) @binding(0)`.
-pub const BINDINGS: &str = include_str!("../wgsl/bindings.wgsl");
+pub const BINDINGS: &str = plain_wgsl!(BINDINGS_SRC);
 /// [`TYPES`], [`KM`], [`LOBES`] and [`BSDF`] in one string: everything but the bindings.
-pub const LIBRARY: &str = concat!(
+pub const LIBRARY: &str = plain_wgsl!(concat!(
     include_str!("../wgsl/types.wgsl"),
     "\n",
     include_str!("../wgsl/km.wgsl"),
@@ -98,17 +167,72 @@ pub const LIBRARY: &str = concat!(
     include_str!("../wgsl/lobes.wgsl"),
     "\n",
     include_str!("../wgsl/bsdf.wgsl"),
-);
+));
+
+/// One WGSL file as a module for naga_oil's `Composer` (and so for Bevy): its source keeps
+/// the `#define_import_path` and `#import` directives that the plain-WGSL constants blank out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WgslModule {
+    /// The module's `#define_import_path`, e.g. `patina::bsdf`.
+    pub import_path: &'static str,
+    /// The file's name in this crate, for naga_oil's `file_path` (error messages).
+    pub file_path: &'static str,
+    /// The WGSL source with its naga_oil directives.
+    pub source: &'static str,
+}
+
+/// The library as naga_oil modules, in dependency order (a `Composer` needs every import of
+/// a module added before the module): `patina::types`, `patina::km`, `patina::lobes`,
+/// `patina::bindings` (the default `patina_table`, as [`BINDINGS`]) and `patina::bsdf`. A host
+/// that reads the tables through other bindings registers its own `patina::bindings` module
+/// defining `fn patina_table(i: u32) -> f32` instead of this one.
+pub const MODULES: [WgslModule; 5] = [
+    WgslModule {
+        import_path: "patina::types",
+        file_path: "patina-wgsl/wgsl/types.wgsl",
+        source: TYPES_SRC,
+    },
+    WgslModule {
+        import_path: "patina::km",
+        file_path: "patina-wgsl/wgsl/km.wgsl",
+        source: KM_SRC,
+    },
+    WgslModule {
+        import_path: "patina::lobes",
+        file_path: "patina-wgsl/wgsl/lobes.wgsl",
+        source: LOBES_SRC,
+    },
+    WgslModule {
+        import_path: "patina::bindings",
+        file_path: "patina-wgsl/wgsl/bindings.wgsl",
+        source: BINDINGS_SRC,
+    },
+    WgslModule {
+        import_path: "patina::bsdf",
+        file_path: "patina-wgsl/wgsl/bsdf.wgsl",
+        source: BSDF_SRC,
+    },
+];
 
 /// Size in bytes of one `PatinaMaterial` (and its array stride).
 pub const MATERIAL_SIZE: usize = 560;
 /// `f32` entries of the albedo table buffer per material.
 pub const TABLES_PER_MATERIAL: usize = 1888;
+/// `f32` entries a thin film ([`LayeredMaterial::with_thin_film`]) adds to its material's
+/// tables: the film's RGB tint at [`FILM_THICKNESS_NODES`] × [`FILM_COS_NODES`] nodes.
+pub const FILM_TABLE_SIZE: usize = 3 * FILM_THICKNESS_NODES * FILM_COS_NODES;
+/// Thickness nodes of the film table (0, 5, ..., 300 nm), as patina-core's.
+pub const FILM_THICKNESS_NODES: usize = film_table::THICKNESS_NODES;
+/// Cosine nodes of the film table (0, 1/8, ..., 1), as patina-core's.
+pub const FILM_COS_NODES: usize = film_table::COS_NODES;
 
 // Byte offsets in `wgsl/types.wgsl`.
 const LAYERS_OFFSET: usize = 32;
 const LAYER_SIZE: usize = 112;
 const METAL_OFFSET: usize = 480;
+// `film_base` in PatinaMaterial and `film` in PatinaMetal (padding before the film).
+const FILM_BASE_OFFSET: usize = 28;
+const METAL_FILM_OFFSET: usize = METAL_OFFSET + 28;
 // Table-buffer offsets (f32 entries from `table_base`); see `PATINA_TABLES_PER_MATERIAL` in
 // `wgsl/types.wgsl`.
 const METAL_TABLES: usize = 256;
@@ -164,6 +288,24 @@ pub fn thickness_texel(thickness_bottom_first: &[f32]) -> [f32; 4] {
     core::array::from_fn(|i| thickness_bottom_first.get(i).copied().unwrap_or(0.0))
 }
 
+/// The film's tint at every node of its grid, node `(i, j)` channel `c` at `27 i + 3 j + c`
+/// (the layout `patina_film_tint` reads).
+///
+/// [`FilmTable::tint`] at a node is that node's value exactly: its bilinear interpolation
+/// is `a (1 - s) + b s`, which gives `a` at `s = 0` and `b` at `s = 1`, and at a node both
+/// positions are 0 or 1 (a unit test checks this against lookups between the nodes).
+fn film_tint_nodes(film: &FilmTable) -> Vec<f32> {
+    let mut out = Vec::with_capacity(FILM_TABLE_SIZE);
+    for i in 0..FILM_THICKNESS_NODES {
+        let nm = film_table::THICKNESS_STEP_NM * i as f32;
+        for j in 0..FILM_COS_NODES {
+            let cos = j as f32 / (FILM_COS_NODES - 1) as f32;
+            out.extend_from_slice(&film.tint(nm, cos).to_array());
+        }
+    }
+    out
+}
+
 /// The two buffers the shader reads: `array<PatinaMaterial>` and the albedo tables
 /// (`array<f32>`), little-endian bytes ready for upload.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -204,7 +346,9 @@ impl MaterialBuffers {
         }
         let index = self.materials.len() / MATERIAL_SIZE;
         let table_base = self.tables.len() / 4;
-        let table_base_u32 = u32::try_from(table_base + TABLES_PER_MATERIAL)
+        let film = mat.thin_film();
+        let film_entries = if film.is_some() { FILM_TABLE_SIZE } else { 0 };
+        let table_base_u32 = u32::try_from(table_base + TABLES_PER_MATERIAL + film_entries)
             .map(|_| table_base as u32)
             .map_err(|_| PackError::TooManyMaterials)?;
         let index_u32 = u32::try_from(index).map_err(|_| PackError::TooManyMaterials)?;
@@ -310,9 +454,21 @@ impl MaterialBuffers {
                     .copy_from_slice(&m.albedo_mean_buried);
             }
         }
+        if film.is_some() {
+            // Right after the material's other tables; materials without a film add nothing.
+            w.u32(METAL_FILM_OFFSET, 1);
+            w.u32(
+                FILM_BASE_OFFSET,
+                table_base_u32 + TABLES_PER_MATERIAL as u32,
+            );
+        }
         self.materials.extend_from_slice(&bytes);
         self.tables
             .extend(tables.iter().flat_map(|v| v.to_le_bytes()));
+        if let Some(film) = film {
+            self.tables
+                .extend(film_tint_nodes(film).iter().flat_map(|v| v.to_le_bytes()));
+        }
         Ok(index_u32)
     }
 
@@ -459,6 +615,151 @@ mod tests {
             "{}",
             f32_at(t, 4 * 31)
         );
+    }
+
+    /// The tint as `patina_film_tint` reads it from the packed table (bsdf.wgsl), operation
+    /// by operation: an independent reading of the packed bytes.
+    fn packed_tint(t: &[u8], base: usize, nm: f32, cos: f32) -> [f32; 3] {
+        if !(nm > 0.0) {
+            return [1.0; 3];
+        }
+        let locate = |x: f32, n: usize| {
+            let v = if x.is_nan() {
+                0.0
+            } else {
+                x.clamp(0.0, (n - 1) as f32)
+            };
+            let k = (v as usize).min(n - 2);
+            (k, v - k as f32)
+        };
+        let (i, fi) = locate(nm / 5.0, FILM_THICKNESS_NODES);
+        let (j, fj) = locate(cos * 8.0, FILM_COS_NODES);
+        let node = |i: usize, j: usize, c: usize| f32_at(t, 4 * (base + 27 * i + 3 * j + c));
+        let lerp = |a: f32, b: f32, s: f32| a * (1.0 - s) + b * s;
+        core::array::from_fn(|c| {
+            let r0 = lerp(node(i, j, c), node(i, j + 1, c), fj);
+            let r1 = lerp(node(i + 1, j, c), node(i + 1, j + 1, c), fj);
+            lerp(r0, r1, fi)
+        })
+    }
+
+    #[test]
+    fn a_thin_film_appends_its_tint_table_and_nothing_else_does() {
+        let plain =
+            materials::copper_under(&[materials::Mineral::Cuprite], SpecularCoupling::Physical)
+                .unwrap();
+        let film = plain
+            .clone()
+            .with_thin_film(materials::cuprite_film())
+            .unwrap();
+        let mut buf = MaterialBuffers::new();
+        assert_eq!(
+            (
+                buf.push(&plain).unwrap(),
+                buf.push(&film).unwrap(),
+                buf.push(&plain).unwrap()
+            ),
+            (0, 1, 2)
+        );
+        let m = buf.material_bytes();
+        let t = buf.table_bytes();
+        assert_eq!(t.len(), 4 * (3 * TABLES_PER_MATERIAL + FILM_TABLE_SIZE));
+        assert_eq!(FILM_TABLE_SIZE, 1647);
+        // Without a film: flag and base 0, and the next material's tables follow directly.
+        assert_eq!(
+            (u32_at(m, METAL_FILM_OFFSET), u32_at(m, FILM_BASE_OFFSET)),
+            (0, 0)
+        );
+        let mf = &m[MATERIAL_SIZE..];
+        let film_base = 2 * TABLES_PER_MATERIAL;
+        assert_eq!(u32_at(mf, 12) as usize, TABLES_PER_MATERIAL);
+        assert_eq!(
+            (
+                u32_at(mf, METAL_FILM_OFFSET),
+                u32_at(mf, FILM_BASE_OFFSET) as usize
+            ),
+            (1, film_base)
+        );
+        let m2 = &m[2 * MATERIAL_SIZE..];
+        assert_eq!(u32_at(m2, 12) as usize, film_base + FILM_TABLE_SIZE);
+        assert_eq!(u32_at(m2, METAL_FILM_OFFSET), 0);
+        // Apart from the film fields the film material packs as the plain one.
+        let mut a = m[..MATERIAL_SIZE].to_vec();
+        let mut b = mf[..MATERIAL_SIZE].to_vec();
+        for o in [12, FILM_BASE_OFFSET, METAL_FILM_OFFSET] {
+            a[o..o + 4].fill(0);
+            b[o..o + 4].fill(0);
+        }
+        assert_eq!(a, b);
+        // The packed tint, read as the shader reads it, is FilmTable::tint to the bit: at the
+        // nodes, between them, at the clamps and at NaN.
+        let table = film.thin_film().unwrap();
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut points: Vec<(f32, f32)> = (0..2000)
+            .map(|_| (320.0 * next() - 10.0, 1.2 * next() - 0.1))
+            .collect();
+        for i in 0..FILM_THICKNESS_NODES {
+            for j in 0..FILM_COS_NODES {
+                points.push((5.0 * i as f32, j as f32 / 8.0));
+            }
+        }
+        points.extend([
+            (0.0, 0.5),
+            (1e9, 2.0),
+            (f32::NAN, 0.3),
+            (120.0, f32::NAN),
+            (300.0, 1.0),
+        ]);
+        for (nm, cos) in points {
+            let want = table.tint(nm, cos).to_array();
+            let got = packed_tint(t, film_base, nm, cos);
+            assert_eq!(
+                got.map(f32::to_bits),
+                want.map(f32::to_bits),
+                "nm {nm} cos {cos}"
+            );
+        }
+        // The film's colours reach the table: at 100 nm Cu₂O's tint is far from 1.
+        let tint = packed_tint(t, film_base, 100.0, 1.0);
+        assert!(tint.iter().any(|v| (v - 1.0).abs() > 0.1), "{tint:?}");
+    }
+
+    #[test]
+    fn plain_wgsl_has_no_directives_and_keeps_every_line() {
+        for (plain, module) in [TYPES, KM, LOBES, BINDINGS, BSDF].into_iter().zip(MODULES) {
+            assert!(
+                !plain.lines().any(|l| l.trim_start().starts_with('#')),
+                "{}",
+                module.import_path
+            );
+            assert!(module
+                .source
+                .contains(&format!("#define_import_path {}\n", module.import_path)));
+            assert_eq!(plain.lines().count(), module.source.lines().count());
+            // Every other line is the file's own.
+            for (p, s) in plain.lines().zip(module.source.lines()) {
+                if !s.trim_start().starts_with('#') && p != s {
+                    // Inside a multi-line #import list: blanked too.
+                    assert!(p.is_empty(), "{}: {s:?} became {p:?}", module.import_path);
+                }
+            }
+        }
+        assert_eq!(
+            LIBRARY,
+            [TYPES, KM, LOBES, BSDF].join("\n"),
+            "LIBRARY is the parts in order"
+        );
+        // Multi-line import lists are blanked through their closing brace.
+        let mut out = [0u8; 64];
+        let src = b"a\n#import x::{\n  y,\n}\n  #define_import_path q\nb\n";
+        let n = strip_directives(src, &mut out, true);
+        assert_eq!(&out[..n], b"a\n\n\n\n\nb\n");
     }
 
     #[test]

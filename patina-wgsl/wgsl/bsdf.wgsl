@@ -3,6 +3,26 @@
 //
 // The host provides `fn patina_table(i: u32) -> f32`, reading entry i of the albedo table
 // buffer (bindings.wgsl has a default, a storage buffer at @group(0) @binding(0)).
+// Under naga_oil it is imported from the module `patina::bindings` (the host registers
+// bindings.wgsl or its own module of that path).
+
+#define_import_path patina::bsdf
+#import patina::types::{
+    PATINA_ALPHA_MIN, PATINA_COUPLING_PHARR, PATINA_COUPLING_PHYSICAL,
+    PATINA_COUPLING_RATIO_SQUARED, PATINA_FILM_COS_NODES, PATINA_FILM_FADE_START_NM,
+    PATINA_FILM_MAX_NM, PATINA_FILM_STEP_NM, PATINA_FILM_THICKNESS_NODES, PATINA_FRAC_1_PI,
+    PATINA_FRESNEL_CONDUCTOR, PATINA_FRESNEL_SCHLICK, PATINA_MAX_LAYERS, PATINA_MAX_LOBES,
+    PATINA_PI, PATINA_SHAPE_GGX, PATINA_SUBSTRATE_CONDUCTOR, PATINA_TABLE_N,
+    PATINA_T_LAYER_EXIT, PATINA_T_LAYER_MEANS, PATINA_T_METAL_EXIT, PATINA_T_METAL_MEANS,
+    PATINA_T_METAL_RGB, PatinaLayer, PatinaMaterial, PatinaOptics,
+}
+#import patina::km::{patina_layer_optics, patina_optics_clear, patina_optics_opaque, patina_over, patina_presence}
+#import patina::lobes::{
+    patina_alpha_to_phong, patina_cosine_hemisphere, patina_fresnel_conductor,
+    patina_fresnel_dielectric, patina_fresnel_schlick, patina_ggx_eval_pdf, patina_is_finite,
+    patina_normalize_or, patina_phong_to_alpha, patina_shape_eval_pdf, patina_shape_sample,
+}
+#import patina::bindings::patina_table
 
 /// One active specular lobe.
 struct PatinaLobe {
@@ -46,6 +66,14 @@ struct PatinaBsdf {
     metal_exp_b: vec3<f32>,
     metal_bur_a: vec3<f32>,
     metal_bur_b: vec3<f32>,
+    /// The bottom layer as a thin film on the metal (LayeredMaterial::with_thin_film): the
+    /// BSDF is (1 - film_c) f_layers + film_c F_metal tint D G / (4 μo μi). film_c is the
+    /// film's coherence here, 0 where there is no film; film_nm its thickness, film_alpha the
+    /// metal's roughness, film_table the start of its tint table.
+    film_c: f32,
+    film_nm: f32,
+    film_alpha: f32,
+    film_table: u32,
 }
 
 /// A direction drawn by patina_sample; `ok` is false where the CPU's sample returns None.
@@ -82,6 +110,55 @@ fn patina_lookup3(base: u32, mu: f32) -> vec3<f32> {
     let a = vec3<f32>(patina_table(o), patina_table(o + 1u), patina_table(o + 2u));
     let b = vec3<f32>(patina_table(o + 3u), patina_table(o + 4u), patina_table(o + 5u));
     return a + (b - a) * f;
+}
+
+/// A cell of a table's node grid: the cell k (k + 1 < n) holding a continuous node index,
+/// and the position f in it.
+struct PatinaCell {
+    k: u32,
+    f: f32,
+}
+
+/// patina-core's film_table::locate: x clamped to [0, n - 1] (NaN counts as 0), the cell
+/// below it (the last cell at x = n - 1).
+fn patina_film_locate(x: f32, n: u32) -> PatinaCell {
+    // NaN from the bits: WGSL lets compilers assume finite arithmetic.
+    var v = 0.0;
+    if (bitcast<u32>(x) & 0x7fffffffu) <= 0x7f800000u {
+        v = clamp(x, 0.0, f32(n - 1u));
+    }
+    let k = min(u32(v), n - 2u);
+    return PatinaCell(k, v - f32(k));
+}
+
+/// glam's Vec3::lerp, in its operation order (exact at both ends).
+fn patina_lerp3(a: vec3<f32>, b: vec3<f32>, s: f32) -> vec3<f32> {
+    return a * (1.0 - s) + b * s;
+}
+
+fn patina_film_node(base: u32, i: u32, j: u32) -> vec3<f32> {
+    let o = base + 3u * (PATINA_FILM_COS_NODES * i + j);
+    return vec3<f32>(patina_table(o), patina_table(o + 1u), patina_table(o + 2u));
+}
+
+/// The film's tint at thickness nm and cos θ (FilmTable::tint): 1 without a film, else the
+/// tint table interpolated bilinearly, thickness and cosine clamped to the table.
+fn patina_film_tint(base: u32, nm: f32, cos_t: f32) -> vec3<f32> {
+    if !(nm > 0.0) {
+        return vec3<f32>(1.0);
+    }
+    let ci = patina_film_locate(nm / PATINA_FILM_STEP_NM, PATINA_FILM_THICKNESS_NODES);
+    let cj = patina_film_locate(cos_t * f32(PATINA_FILM_COS_NODES - 1u), PATINA_FILM_COS_NODES);
+    let r0 = patina_lerp3(patina_film_node(base, ci.k, cj.k), patina_film_node(base, ci.k, cj.k + 1u), cj.f);
+    let r1 = patina_lerp3(patina_film_node(base, ci.k + 1u, cj.k), patina_film_node(base, ci.k + 1u, cj.k + 1u), cj.f);
+    return patina_lerp3(r0, r1, ci.f);
+}
+
+/// How much of a film nm thick is still coherent (FilmTable::coherence): 1 up to 150 nm, 0
+/// from 300 nm, a smoothstep between. (patina_at never passes NaN, for which the CPU gives 1.)
+fn patina_film_coherence(nm: f32) -> f32 {
+    let t = clamp((nm - PATINA_FILM_FADE_START_NM) / (PATINA_FILM_MAX_NM - PATINA_FILM_FADE_START_NM), 0.0, 1.0);
+    return 1.0 - t * t * (3.0 - 2.0 * t);
 }
 
 fn patina_lobe_albedo(l: PatinaLobe, mu: f32) -> f32 {
@@ -228,7 +305,7 @@ fn patina_physical(b: ptr<function, PatinaBsdf>, m: PatinaMaterial, t: u32, w: a
     (*b).exit_w = wt;
     (*b).exit_table = tb + 64u * t;
     let e_bar = wt * top.mean_exp;
-    let k2 = wt * top.k2;
+    let k2 = wt * top.internal_k;
 
     // Round-trip survivor, one way, of specular (p) and diffuse (p_f) light.
     var p = optics[t].t;
@@ -389,10 +466,14 @@ fn patina_at(m: PatinaMaterial, thickness: vec4<f32>) -> PatinaBsdf {
     b.escape_count = 0u;
     b.exit_w = 0.0;
     b.exit_table = 0u;
-    b.metal_exp_a = m.metal.exp_n2_minus_k2;
-    b.metal_exp_b = m.metal.exp_four_n2k2;
-    b.metal_bur_a = m.metal.bur_n2_minus_k2;
-    b.metal_bur_b = m.metal.bur_four_n2k2;
+    b.metal_exp_a = m.metal.exp_eps_re;
+    b.metal_exp_b = m.metal.exp_eps_im_sq;
+    b.metal_bur_a = m.metal.bur_eps_re;
+    b.metal_bur_b = m.metal.bur_eps_im_sq;
+    b.film_c = 0.0;
+    b.film_nm = 0.0;
+    b.film_alpha = 1.0;
+    b.film_table = 0u;
     var d = array<f32, 4>(0.0, 0.0, 0.0, 0.0);
     var top = -1;
     let count = min(m.layer_count, PATINA_MAX_LAYERS);
@@ -424,6 +505,23 @@ fn patina_at(m: PatinaMaterial, thickness: vec4<f32>) -> PatinaBsdf {
         patina_physical(&b, m, t, w, optics);
     } else {
         patina_classical(&b, m, t, w, optics);
+    }
+    if m.substrate_kind == PATINA_SUBSTRATE_CONDUCTOR && m.metal.film != 0u {
+        let nm = d[0] * 1000.0;
+        // Layers above the film hide it as they become optically present: a sub-nanometre
+        // crust changes nothing, a quarter-wave one takes over. Multiplied bottom up, as the
+        // CPU's product.
+        var above = 1.0;
+        for (var i = 1u; i <= t; i += 1u) {
+            above *= 1.0 - w[i];
+        }
+        let c = patina_film_coherence(nm) * above;
+        if nm > 0.0 && nm < PATINA_FILM_MAX_NM && c > 0.0 {
+            b.film_c = c;
+            b.film_nm = nm;
+            b.film_alpha = m.metal.alpha;
+            b.film_table = m.film_base;
+        }
     }
     return b;
 }
@@ -506,17 +604,31 @@ fn patina_selection(b: PatinaBsdf, wo: vec3<f32>, xy: vec4<f32>) -> array<f32, 7
 fn patina_eval_inner(b: PatinaBsdf, wo: vec3<f32>, wi: vec3<f32>, xyo: vec4<f32>) -> vec3<f32> {
     let h = patina_normalize_or(wo + wi, vec3<f32>(0.0, 0.0, 1.0));
     let cos_d = dot(wo, h);
-    let xyi = patina_exits(b, wi.z);
-    let xo = xyo.w;
-    let xi = xyi.w;
+    // A thin film hands the layers only the share in which it is not coherent (1 without a
+    // film, so that the products below are exact). A fully coherent film leaves them nothing:
+    // the CPU's sample still evaluates them, times 0, but every lobe value is finite (bounded
+    // by the max() in its denominator), so skipping them gives the same 0.
+    let keep = 1.0 - b.film_c;
     var f = vec3<f32>(0.0);
-    for (var k = 0u; k < b.count; k += 1u) {
-        let l = b.lobes[k];
-        let vp = patina_shape_eval_pdf(l.shape_kind, l.shape_param, wo, wi, h);
-        let c = select(1.0, xo * xi, l.coupled != 0u);
-        f += l.weight * patina_lobe_fresnel(b, l, cos_d) * (vp.x * c);
+    if keep > 0.0 {
+        let xyi = patina_exits(b, wi.z);
+        let xo = xyo.w;
+        let xi = xyi.w;
+        for (var k = 0u; k < b.count; k += 1u) {
+            let l = b.lobes[k];
+            let vp = patina_shape_eval_pdf(l.shape_kind, l.shape_param, wo, wi, h);
+            let c = select(1.0, xo * xi, l.coupled != 0u);
+            f += l.weight * patina_lobe_fresnel(b, l, cos_d) * (vp.x * c * keep);
+        }
+        f += b.diffuse * xyo.xyz * xyi.xyz * keep;
     }
-    return f + b.diffuse * xyo.xyz * xyi.xyz;
+    if b.film_c > 0.0 {
+        // The metal's own lobe, its Fresnel factor against air tinted by the film at wo · h.
+        let v = patina_ggx_eval_pdf(wo, wi, h, b.film_alpha).x;
+        let tint = patina_film_tint(b.film_table, b.film_nm, cos_d);
+        f += patina_fresnel_conductor(cos_d, b.metal_exp_a, b.metal_exp_b) * tint * (v * b.film_c);
+    }
+    return f;
 }
 
 fn patina_pdf_inner(b: PatinaBsdf, wo: vec3<f32>, wi: vec3<f32>, probs: array<f32, 7>) -> f32 {
@@ -539,7 +651,12 @@ fn patina_eval(b: PatinaBsdf, wo_in: vec3<f32>, wi_in: vec3<f32>) -> vec3<f32> {
     if uo.w == 0.0 || ui.w == 0.0 {
         return vec3<f32>(0.0);
     }
-    return patina_eval_inner(b, uo.xyz, ui.xyz, patina_exits(b, uo.z));
+    // A fully coherent film needs none of the layers' factors.
+    var xyo = vec4<f32>(1.0);
+    if !(b.film_c >= 1.0) {
+        xyo = patina_exits(b, uo.z);
+    }
+    return patina_eval_inner(b, uo.xyz, ui.xyz, xyo);
 }
 
 /// The solid-angle density with which patina_sample draws wi given wo (directions need not be

@@ -1,6 +1,9 @@
 // patina-wgsl part 3 of 4: Fresnel terms, the GGX and Phong lobes and the samplers
 // (patina-core's bsdf/fresnel.rs, microfacet.rs, phong.rs, sampling.rs).
 
+#define_import_path patina::lobes
+#import patina::types::{PATINA_ALPHA_MIN, PATINA_F32_MIN_POSITIVE, PATINA_FRAC_1_PI, PATINA_SHAPE_PHONG, PATINA_TAU}
+
 /// True unless x is infinite or NaN (read from the bits: WGSL lets compilers assume finite
 /// arithmetic, so comparisons cannot be trusted to catch NaN).
 fn patina_is_finite(x: f32) -> bool {

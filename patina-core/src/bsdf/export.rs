@@ -33,6 +33,7 @@ use super::lobes::{LobeFresnel, Shape};
 use super::material::SubstrateData;
 use super::{LayeredBsdf, LayeredMaterial, MAX_LAYERS, MAX_LOBES};
 use crate::km::Km;
+use crate::optics::film_table::FilmTable;
 use crate::spectrum::Spectrum;
 use glam::Vec3;
 
@@ -193,6 +194,13 @@ impl<S: Spectrum> LayeredMaterial<S> {
                 .map(|t| [2, 3].map(|k| t.values().map(|node| node[k]))),
             escape_means: l.esc_mean,
         })
+    }
+
+    /// The bottom layer's thin-film table, if [`LayeredMaterial::with_thin_film`] gave it one:
+    /// a port tabulates its [`FilmTable::tint`] at the table's nodes.
+    #[must_use]
+    pub fn thin_film(&self) -> Option<&FilmTable> {
+        self.film.as_ref()
     }
 
     /// The precomputed data of the substrate.
