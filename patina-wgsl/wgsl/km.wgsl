@@ -10,7 +10,7 @@
 /// left to the implementation.
 struct PatinaExpNeg {
     e: vec3<f32>,
-    exp_m1: vec3<f32>,
+    e_minus_one: vec3<f32>,
 }
 
 fn patina_exp_neg(x: vec3<f32>) -> PatinaExpNeg {
@@ -35,7 +35,7 @@ fn patina_exp_neg(x: vec3<f32>) -> PatinaExpNeg {
 
 /// The optical presence 1 - e^(-x) of an interface, x = d / d_quarter >= 0.
 fn patina_presence(x: f32) -> f32 {
-    return -patina_exp_neg(vec3<f32>(x)).exp_m1.x;
+    return -patina_exp_neg(vec3<f32>(x)).e_minus_one.x;
 }
 
 /// The layer that is not there (identity of patina_over).
@@ -59,7 +59,7 @@ fn patina_layer_optics(k: vec3<f32>, s: vec3<f32>, d: f32) -> PatinaOptics {
     let beta = sqrt(k) * sqrt(k + s * 2.0);
     let x = beta * d;
     let ex = patina_exp_neg(x);
-    let m = -ex.exp_m1 * (ex.exp_m1 + 2.0); // 1 - e^(-2x), no cancellation for small x
+    let m = -ex.e_minus_one * (ex.e_minus_one + 2.0); // 1 - e^(-2x), no cancellation for small x
     let c = vec3<f32>(1.0) - m * 0.5; // cosh(x) e^(-x)
     let series = vec3<f32>(1.0) - x + x * x * (2.0 / 3.0);
     let small = x < vec3<f32>(1e-4);

@@ -1,5 +1,6 @@
 //! The WGSL BSDF on a real Vulkan device (Mesa's lavapipe in CI) against patina-core on the CPU:
-//! `eval`, `pdf` and `sample` on 10⁵ random cases over materials with all four couplings.
+//! `eval`, `pdf` and `sample` on 10⁵ random cases over materials with all four couplings,
+//! with and without the cuprite thin film on copper ([`LayeredMaterial::with_thin_film`]).
 //!
 //! Tolerance. Both sides compute in f32 with the same operations in the same order, so the
 //! results differ by rounding alone: fused multiply-adds the GPU compiler may form, and the
@@ -42,7 +43,8 @@ impl Rng {
     }
 }
 
-fn stacks() -> Vec<(Substrate<Vec3>, Vec<Layer<Vec3>>)> {
+/// The stacks, each with whether it also gets the cuprite film (copper under cuprite first).
+fn stacks() -> Vec<(Substrate<Vec3>, Vec<Layer<Vec3>>, bool)> {
     let cu = materials::copper().substrate();
     let phong = |exponent: f32, f0: f32, km: Km<Vec3>| Layer {
         km,
@@ -60,13 +62,15 @@ fn stacks() -> Vec<(Substrate<Vec3>, Vec<Layer<Vec3>>)> {
     };
     let km = |k: [f32; 3], s: [f32; 3]| Km::new(Vec3::from(k), Vec3::from(s)).unwrap();
     vec![
-        (cu, vec![]),
+        (cu, vec![], false),
+        (cu, vec![materials::cuprite().layer()], true),
         (
             cu,
             vec![
                 materials::cuprite().layer(),
                 materials::brochantite().layer(),
             ],
+            true,
         ),
         (
             cu,
@@ -75,12 +79,14 @@ fn stacks() -> Vec<(Substrate<Vec3>, Vec<Layer<Vec3>>)> {
                 materials::antlerite().layer(),
                 materials::black_crust().layer(),
             ],
+            true,
         ),
         (
             Substrate::Diffuse {
                 albedo: Vec3::new(0.8, 0.6, 0.3),
             },
             vec![materials::atacamite().layer()],
+            false,
         ),
         (
             Substrate::Conductor {
@@ -94,6 +100,7 @@ fn stacks() -> Vec<(Substrate<Vec3>, Vec<Layer<Vec3>>)> {
                 materials::brochantite().layer(),
                 phong(6.0, 0.04, km([0.0, 0.0, 0.0], [0.2, 0.2, 0.2])),
             ],
+            false,
         ),
         (
             Substrate::Diffuse {
@@ -103,8 +110,20 @@ fn stacks() -> Vec<(Substrate<Vec3>, Vec<Layer<Vec3>>)> {
                 ggx_schlick(0.02, 0.04, km([0.0, 0.01, 0.3], [1.0, 1.0, 1.0])),
                 phong(400.0, 0.06, km([0.1, 0.1, 0.1], [0.0, 0.0, 0.0])),
             ],
+            false,
         ),
     ]
+}
+
+/// A bottom-layer thickness for a film material: half the time 0-320 nm, where the film is
+/// coherent (below 150 nm), fading (150-300 nm) and gone (from 300 nm), else as drawn.
+fn film_thickness(rng: &mut Rng, drawn: f32) -> f32 {
+    let u = rng.f();
+    if rng.f() < 0.5 {
+        0.32 * u
+    } else {
+        drawn
+    }
 }
 
 fn thickness(rng: &mut Rng) -> [f32; 4] {
@@ -238,12 +257,20 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
     let mut mats = Vec::new();
     let mut sharp = Vec::new();
     let mut buffers = MaterialBuffers::new();
-    for (sub, layers) in stacks() {
+    let film = materials::cuprite_film();
+    for (sub, layers, with_film) in stacks() {
         for c in couplings {
             let m = LayeredMaterial::new(sub, &layers, c).unwrap();
-            buffers.push(&m).unwrap();
-            mats.push(m);
-            sharp.push(Sharpness::of(&sub, &layers));
+            let variants = if with_film {
+                vec![m.clone(), m.with_thin_film(film.clone()).unwrap()]
+            } else {
+                vec![m]
+            };
+            for m in variants {
+                buffers.push(&m).unwrap();
+                mats.push(m);
+                sharp.push(Sharpness::of(&sub, &layers));
+            }
         }
     }
     let mut rng = Rng(0x5eed_0f9a_714a);
@@ -266,9 +293,14 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
             } else {
                 (wo, wi)
             };
+            let material = i % mats.len();
+            let mut thickness = thickness(&mut rng);
+            if mats[material].has_thin_film() {
+                thickness[0] = film_thickness(&mut rng, thickness[0]);
+            }
             Case {
-                material: i % mats.len(),
-                thickness: thickness(&mut rng),
+                material,
+                thickness,
                 wo,
                 wi,
                 u_lobe: rng.f(),
@@ -306,11 +338,18 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
     let u = |x: f32| x.to_bits();
 
     let mut failures = Vec::new();
-    let (mut worst_f, mut worst_p) = (0.0f32, 0.0f32);
+    // Worst relative errors, [0] where no film is seen (no film, or a bottom layer outside
+    // 0-300 nm), [1] where the film's term is in the BSDF.
+    let (mut worst_f, mut worst_p) = ([0.0f32; 2], [0.0f32; 2]);
+    let mut film_cases = 0;
     let (mut near_edge, mut horizon, mut nonzero, mut samples) = (0, 0, 0, 0);
     for (i, c) in cases.iter().enumerate() {
         let o = &out[i * OUT / 4..(i + 1) * OUT / 4];
         let b = mats[c.material].at(&c.thickness);
+        let d0 = c.thickness[0];
+        let film =
+            usize::from(mats[c.material].has_thin_film() && d0.is_finite() && d0 > 0.0 && d0 < 0.3);
+        film_cases += film;
         let mut fail = |what: String| {
             if failures.len() < 20 {
                 failures.push(format!(
@@ -349,14 +388,15 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
                 break;
             }
             if sf < REL * f_cpu[ch].abs() && cond < REL {
-                worst_f = worst_f.max((f_gpu[ch] - f_cpu[ch]).abs() / f_cpu[ch].abs().max(1e-3));
+                worst_f[film] =
+                    worst_f[film].max((f_gpu[ch] - f_cpu[ch]).abs() / f_cpu[ch].abs().max(1e-3));
             }
         }
         if !close(p_gpu, p_cpu, sp, cond) {
             fail(format!("pdf {p_gpu} vs {p_cpu} (sensitivity {sp})"));
         }
         if sp < REL * p_cpu && cond < REL {
-            worst_p = worst_p.max((p_gpu - p_cpu).abs() / p_cpu.max(1e-3));
+            worst_p[film] = worst_p[film].max((p_gpu - p_cpu).abs() / p_cpu.max(1e-3));
         }
         // sample
         let cpu_s = b.sample(c.wo, c.u_lobe, c.u);
@@ -427,10 +467,13 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
         }
     }
     eprintln!(
-        "{CASES} cases: {nonzero} non-zero evals, {samples} samples compared; worst relative \
-         error of well-conditioned values: eval {worst_f:.2e}, pdf {worst_p:.2e}; {near_edge} \
-         lobe choices within 1e-5 of a bin edge and {horizon} samples at the horizon not compared"
+        "{CASES} cases ({film_cases} with a film under 300 nm): {nonzero} non-zero evals, \
+         {samples} samples compared; worst relative error of well-conditioned values: without \
+         film eval {:.2e}, pdf {:.2e}; with film eval {:.2e}, pdf {:.2e}; {near_edge} lobe \
+         choices within 1e-5 of a bin edge and {horizon} samples at the horizon not compared",
+        worst_f[0], worst_p[0], worst_f[1], worst_p[1]
     );
+    assert!(film_cases > CASES / 20, "too few film cases: {film_cases}");
     assert!(samples > CASES / 2, "too few samples compared: {samples}");
     assert!(near_edge + horizon < CASES / 1000, "too many exclusions");
     let n = failures.len();

@@ -98,7 +98,7 @@ fn layout_matches_the_packer() {
         ("substrate_kind", 8),
         ("table_base", 12),
         ("diffuse_albedo", 16),
-        ("pad0", 28),
+        ("film_base", 28),
         ("layers", 32),
         ("metal", 480),
     ];
@@ -118,28 +118,47 @@ fn layout_matches_the_packer() {
         ("mean_bur", 52),
         ("max_exp", 56),
         ("max_bur", 60),
-        ("k2", 64),
+        ("internal_k", 64),
         ("ior", 68),
-        ("pad1", 72),
-        ("pad2", 76),
+        ("pad_a", 72),
+        ("pad_b", 76),
         ("exit_max", 80),
     ];
     assert_eq!(l, want.map(|(n, o)| (n.to_string(), o)).to_vec());
     let (span, me) = member_offsets(&module, "PatinaMetal");
     assert_eq!(span, 80);
     let want = [
-        ("exp_n2_minus_k2", 0),
+        ("exp_eps_re", 0),
         ("alpha", 12),
-        ("exp_four_n2k2", 16),
-        ("pad0", 28),
-        ("bur_n2_minus_k2", 32),
-        ("pad1", 44),
-        ("bur_four_n2k2", 48),
-        ("pad2", 60),
+        ("exp_eps_im_sq", 16),
+        ("film", 28),
+        ("bur_eps_re", 32),
+        ("pad_a", 44),
+        ("bur_eps_im_sq", 48),
+        ("pad_b", 60),
         ("mean_exp", 64),
-        ("pad3", 76),
+        ("pad_c", 76),
     ];
     assert_eq!(me, want.map(|(n, o)| (n.to_string(), o)).to_vec());
+}
+
+#[test]
+fn no_struct_member_ends_in_a_digit() {
+    // naga's WGSL writer, which naga_oil runs on every module it imports, appends `_` to such
+    // names, so an importing shader would no longer find them.
+    let module = validate("library+bindings", &[LIBRARY, BINDINGS].join("\n"));
+    for (_, ty) in module.types.iter() {
+        if let naga::TypeInner::Struct { members, .. } = &ty.inner {
+            for m in members {
+                let name = m.name.as_deref().unwrap_or_default();
+                assert!(
+                    !name.ends_with(|c: char| c.is_ascii_digit()),
+                    "{:?}.{name}",
+                    ty.name
+                );
+            }
+        }
+    }
 }
 
 #[test]

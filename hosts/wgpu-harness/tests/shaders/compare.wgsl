@@ -22,8 +22,8 @@ struct Out {
     s_lobe: u32,          // 60
     margin: f32,          // 64: distance of the lobe-choice target to the nearest bin edge / total
     lobe_count: u32,      // 68
-    pad0: f32,
-    pad1: f32,
+    pad_a: f32,
+    pad_b: f32,
 }
 
 @group(0) @binding(1) var<storage, read> materials: array<PatinaMaterial>;
