@@ -2,7 +2,9 @@
 //!
 //! The layered patina BSDF of [`patina_core`] for GPU renderers: the Kubelka-Munk layer and its
 //! composition, [`LayeredMaterial::at`] and the layered BSDF's `eval`, `pdf` and `sample` for
-//! all four [`SpecularCoupling`]s, in RGB, as WGSL source a host includes; and [`MaterialBuffers`],
+//! all four [`SpecularCoupling`]s, with the bottom layer's thin film where the material has one
+//! ([`LayeredMaterial::with_thin_film`]), in RGB, as WGSL source a host includes (or imports as
+//! naga_oil modules, [`MODULES`]); and [`MaterialBuffers`],
 //! which packs [`LayeredMaterial`]s into the bytes the shader reads.
 //!
 //! # Including the WGSL
@@ -36,8 +38,30 @@
 //! albedo tables are a separate `array<f32>`, [`TABLES_PER_MATERIAL`] = 1888 entries per
 //! material (32 nodes per table: per layer its albedo tables, the exit-weighted tables under
 //! every layer above it and their cosine means; for a metal, channel-mean and RGB tables,
-//! exit-weighted RGB tables and their means; offsets in [`TYPES`]), whose start index the material carries in
-//! `table_base`.
+//! exit-weighted RGB tables and their means; offsets in [`TYPES`]), whose start index the
+//! material carries in `table_base`.
+//!
+//! A material with a thin film ([`LayeredMaterial::with_thin_film`]) has [`FILM_TABLE_SIZE`] =
+//! 1647 more entries right after those: its film's RGB tint at 61 thicknesses (0, 5, ...,
+//! 300 nm) × 9 cosines (0, 1/8, ..., 1), node `(i, j)` channel `c` at `film_base + 27 i + 3 j +
+//! c`. Two fields that were padding say so, so the material stays 560 bytes and no other field
+//! moves: `film_base` (`u32` at byte 28 of `PatinaMaterial`, the tint table's start index) and
+//! `metal.film` (`u32` at byte 508, i.e. 28 of `PatinaMetal`: 1 with a film, else 0). A
+//! material without a film adds nothing to the table buffer, and its two fields are 0.
+//!
+//! # naga_oil and Bevy
+//!
+//! Each WGSL file is also a naga_oil module: it starts with `#define_import_path patina::<name>`
+//! and `#import`s what it uses from the others ([`MODULES`], in dependency order, has each
+//! source with its import path). A naga_oil host (Bevy's shader composer) registers them with
+//! `Composer::add_composable_module` and writes `#import patina::bsdf::{patina_at,
+//! patina_eval}` in its shader; `patina::bindings` is the default table binding, and a host
+//! with its own registers a module of that path defining `patina_table` instead. naga and wgpu
+//! do not know the directives, so the plain-WGSL constants ([`LIBRARY`], [`TYPES`], ...) are
+//! the same files with the directive lines blanked (kept as empty lines, so line numbers in
+//! naga's messages are the files'), done at compile time by a `const fn`. No struct member
+//! ends in a digit: naga's WGSL writer, which naga_oil runs on imported modules, renames such
+//! members (`k2` to `k2_`), and importers would not find them.
 //!
 //! ```
 //! use patina_core::bsdf::SpecularCoupling;
@@ -54,6 +78,10 @@
 //! // Shader source: the library, the default table binding, then the host's own code.
 //! let source = format!("{LIBRARY}\n{BINDINGS}\n// host code here");
 //! assert!(source.contains("fn patina_eval("));
+//! assert!(!LIBRARY.lines().any(|l| l.starts_with("#import")));
+//! // naga_oil hosts: the same code as modules.
+//! assert_eq!(patina_wgsl::MODULES[4].import_path, "patina::bsdf");
+//! assert!(patina_wgsl::MODULES[4].source.contains("#import patina::bindings::patina_table"));
 //! ```
 //!
 //! # Accuracy
@@ -63,7 +91,8 @@
 //! rounding: a test compares 10⁵ random `eval`, `pdf` and `sample` calls on a Vulkan device
 //! (Mesa's lavapipe in CI) with a relative tolerance of 1e-4, widened only where the f32
 //! reference itself is ill-conditioned (the peak of a GGX lobe with α = 0.02); the largest
-//! relative difference of the well-conditioned values is 4e-5. The remaining differences come
+//! relative difference of the well-conditioned values is 4.5e-5 (5e-6 where a thin film is
+//! present). The remaining differences come
 //! from fused multiply-adds the GPU compiler may form, and from the built-in `sin`, `cos` and
 //! `pow`, whose accuracy WGSL leaves to the implementation. Two deliberate departures, both below f32 resolution of the result: layer
 //! thicknesses below 1e-30 µm count as 0, and `pow(0, y)` in the Phong sampler is taken as its
@@ -620,7 +649,7 @@ mod tests {
     /// The tint as `patina_film_tint` reads it from the packed table (bsdf.wgsl), operation
     /// by operation: an independent reading of the packed bytes.
     fn packed_tint(t: &[u8], base: usize, nm: f32, cos: f32) -> [f32; 3] {
-        if !(nm > 0.0) {
+        if nm.is_nan() || nm <= 0.0 {
             return [1.0; 3];
         }
         let locate = |x: f32, n: usize| {
