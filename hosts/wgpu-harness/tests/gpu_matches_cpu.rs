@@ -341,15 +341,18 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
     // Worst relative errors, [0] where no film is seen (no film, or a bottom layer outside
     // 0-300 nm), [1] where the film's term is in the BSDF.
     let (mut worst_f, mut worst_p) = ([0.0f32; 2], [0.0f32; 2]);
-    let mut film_cases = 0;
+    // Film cases by the bottom layer's regime: coherent (< 150 nm), fading (150-300 nm), gone.
+    let mut film_regimes = [0usize; 3];
     let (mut near_edge, mut horizon, mut nonzero, mut samples) = (0, 0, 0, 0);
     for (i, c) in cases.iter().enumerate() {
         let o = &out[i * OUT / 4..(i + 1) * OUT / 4];
         let b = mats[c.material].at(&c.thickness);
         let d0 = c.thickness[0];
-        let film =
-            usize::from(mats[c.material].has_thin_film() && d0.is_finite() && d0 > 0.0 && d0 < 0.3);
-        film_cases += film;
+        let has_film = mats[c.material].has_thin_film() && d0.is_finite() && d0 > 0.0;
+        let film = usize::from(has_film && d0 < 0.3);
+        if has_film {
+            film_regimes[usize::from(d0 >= 0.15) + usize::from(d0 >= 0.3)] += 1;
+        }
         let mut fail = |what: String| {
             if failures.len() < 20 {
                 failures.push(format!(
@@ -467,13 +470,16 @@ fn wgsl_bsdf_matches_patina_core_on_a_vulkan_device() {
         }
     }
     eprintln!(
-        "{CASES} cases ({film_cases} with a film under 300 nm): {nonzero} non-zero evals, \
+        "{CASES} cases (film cases coherent, fading, gone: {film_regimes:?}): {nonzero} non-zero evals, \
          {samples} samples compared; worst relative error of well-conditioned values: without \
          film eval {:.2e}, pdf {:.2e}; with film eval {:.2e}, pdf {:.2e}; {near_edge} lobe \
          choices within 1e-5 of a bin edge and {horizon} samples at the horizon not compared",
         worst_f[0], worst_p[0], worst_f[1], worst_p[1]
     );
-    assert!(film_cases > CASES / 20, "too few film cases: {film_cases}");
+    assert!(
+        film_regimes.iter().all(|n| *n > CASES / 50),
+        "too few film cases: {film_regimes:?}"
+    );
     assert!(samples > CASES / 2, "too few samples compared: {samples}");
     assert!(near_edge + horizon < CASES / 1000, "too many exclusions");
     let n = failures.len();

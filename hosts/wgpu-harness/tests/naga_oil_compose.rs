@@ -135,7 +135,7 @@ fn a_host_importing_patina_bsdf_composes_and_validates() {
     let binding = module
         .global_variables
         .iter()
-        .find_map(|(_, g)| g.binding.clone())
+        .find_map(|(_, g)| g.binding)
         .map(|b| (b.group, b.binding));
     assert_eq!(binding, Some((0, 0)));
 }
@@ -153,7 +153,7 @@ fn patina_table(i: u32) -> f32 { return my_tables[i]; }
     let bindings: Vec<_> = module
         .global_variables
         .iter()
-        .filter_map(|(_, g)| g.binding.clone())
+        .filter_map(|(_, g)| g.binding)
         .map(|b| (b.group, b.binding))
         .collect();
     assert!(bindings.contains(&(3, 7)), "{bindings:?}");
