@@ -760,6 +760,35 @@ mod tests {
     }
 
     #[test]
+    fn the_wgsl_film_constants_are_patina_cores() {
+        // bsdf.wgsl's lookup and coherence read these; patina-core's film_table defines them.
+        let want = [
+            (
+                "PATINA_FILM_THICKNESS_NODES: u32",
+                format!("{FILM_THICKNESS_NODES}u"),
+            ),
+            ("PATINA_FILM_COS_NODES: u32", format!("{FILM_COS_NODES}u")),
+            ("PATINA_FILM_TABLE_SIZE: u32", format!("{FILM_TABLE_SIZE}u")),
+            (
+                "PATINA_FILM_STEP_NM: f32",
+                format!("{:?}", film_table::THICKNESS_STEP_NM),
+            ),
+            (
+                "PATINA_FILM_FADE_START_NM: f32",
+                format!("{:?}", film_table::FADE_START_NM),
+            ),
+            (
+                "PATINA_FILM_MAX_NM: f32",
+                format!("{:?}", FilmTable::max_thickness_nm()),
+            ),
+        ];
+        for (decl, value) in want {
+            let line = format!("const {decl} = {value};");
+            assert!(TYPES.lines().any(|l| l == line), "types.wgsl lacks {line}");
+        }
+    }
+
+    #[test]
     fn plain_wgsl_has_no_directives_and_keeps_every_line() {
         for (plain, module) in [TYPES, KM, LOBES, BINDINGS, BSDF].into_iter().zip(MODULES) {
             assert!(
