@@ -245,6 +245,7 @@ fn chi_square(b: &dyn BSDF, wo: Vec3d, seed: u64) -> (f64, usize, f64, f64, f64)
 }
 
 #[test]
+#[ignore = "slow tier (4 s; patina-core's chi-square covers the sampler): .ci/run runs it, `cargo test --workspace -- --ignored`"]
 fn sampling_matches_pdf_chi_square() {
     let mat = patina_material();
     // (label, thickness bottom first, θo in degrees; > 90 means ωo below the surface)

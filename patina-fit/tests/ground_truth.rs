@@ -93,6 +93,7 @@ fn thickness_agreement(
 }
 
 #[test]
+#[ignore = "slow tier (4 s): .ci/run runs it, `cargo test --workspace -- --ignored`"]
 fn urban_plate_thickness_and_years_recovered() {
     let (m, t) = model(Mineral::Brochantite, SpecularCoupling::Physical);
     let o = FitOptions::for_top(Mineral::Brochantite);

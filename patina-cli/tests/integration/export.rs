@@ -120,6 +120,7 @@ fn cli_export_reads_back_with_the_gltf_crate() {
 }
 
 #[test]
+#[ignore = "slow tier (3 s): .ci/run runs it, `cargo test --workspace -- --ignored`"]
 fn export_is_identical_for_any_thread_count() {
     let scene = Scene::load(&data("statue_export.toml")).unwrap();
     let dir = fresh_dir("threads");
@@ -259,6 +260,7 @@ const PIXEL_MEDIAN_TOLERANCE: f32 = 0.10;
 const PIXEL_P90_TOLERANCE: f32 = 0.20;
 
 #[test]
+#[ignore = "slow tier (5 s): .ci/run runs it, `cargo test --workspace -- --ignored`"]
 fn exported_material_renders_like_the_layered_bsdf() {
     use patina_cli::gltf_render::{render_direct, Shading};
 

@@ -795,6 +795,7 @@ fn mixed_meshes_spheres_and_planes_match_brute_force() {
 }
 
 #[test]
+#[ignore = "slow tier (4 s; the icosphere and mixed scenes cover the same queries): .ci/run runs it, `cargo test --workspace -- --ignored`"]
 fn statue_queries_match_brute_force() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/maria.obj");
     let mesh = Mesh::load_obj(&path).unwrap();
