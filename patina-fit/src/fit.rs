@@ -316,6 +316,19 @@ fn fit_encoded(
             break;
         }
     }
+    // The colour map folds: two thickness pairs far apart can have nearby colours, and the
+    // start lookup keeps one node per colour bin, so both starts may sit in the basin of a
+    // local minimum (antlerite's (0.5, 0.5) µm used to come back as (0.55, 0.09) at residual
+    // 0.011). When the search has not converged to within the noise, start again from the
+    // best local minima of the whole node grid.
+    if sol.1 >= 0.25 * options.noise * options.noise {
+        for u0 in grid_minima(table, target, prior).into_iter().flatten() {
+            let (u, c) = levenberg_marquardt(table, target, u0, prior, options.iterations);
+            if c < sol.1 {
+                sol = (u, c);
+            }
+        }
+    }
     // No top layer at all: the d_top = 0 line, which the grid's 0+ column does not hold.
     // The line's colours are within the jump (0.016) of the grid's first column, so it can only
     // win near that column or when nothing fits well (half the gamut threshold).
@@ -366,6 +379,54 @@ fn fit_encoded(
         flags,
         fitted,
     }
+}
+
+/// Number of extra starts [`grid_minima`] proposes.
+const GRID_STARTS: usize = 3;
+/// Nodes per axis of the coarse grid [`grid_minima`] scans (the table's nodes, thinned).
+const COARSE: usize = 16;
+
+/// The [`GRID_STARTS`] lowest-cost nodes of a coarse grid over the table (at most [`COARSE`]
+/// nodes per axis, the first and last included) that are no worse than any of their eight
+/// neighbours: one start per basin of the cost, best first. On the stack: it runs once per
+/// texel that did not converge, which in an out-of-gamut texture is most of them.
+fn grid_minima(
+    table: &ColourTable,
+    target: [f32; 3],
+    prior: [f32; 2],
+) -> [Option<[f32; 2]>; GRID_STARTS] {
+    let ax = table.axes();
+    let n = ax.map(|a| a.nodes.min(COARSE));
+    // Coarse index -> table node, spread evenly from the first node to the last.
+    let node = |a: usize, i: usize| {
+        if n[a] < 2 {
+            0
+        } else {
+            i * (ax[a].nodes - 1) / (n[a] - 1)
+        }
+    };
+    let mut costs = [[f32::INFINITY; COARSE]; COARSE];
+    for (i, row) in costs.iter_mut().enumerate().take(n[0]) {
+        for (j, c) in row.iter_mut().enumerate().take(n[1]) {
+            let (ti, tj) = (node(0, i), node(1, j));
+            *c = dist2(table.node(ti, tj), target)
+                + prior_cost(table, [ti as f32, tj as f32], prior);
+        }
+    }
+    let mut best = [(f32::INFINITY, [0.0f32; 2]); GRID_STARTS];
+    for i in 0..n[0] {
+        for j in 0..n[1] {
+            let c = costs[i][j];
+            let is_minimum = (i.saturating_sub(1)..=(i + 1).min(n[0] - 1))
+                .all(|a| (j.saturating_sub(1)..=(j + 1).min(n[1] - 1)).all(|b| costs[a][b] >= c));
+            if is_minimum && c < best[GRID_STARTS - 1].0 {
+                let at = best.partition_point(|&(cb, _)| cb <= c);
+                best.copy_within(at..GRID_STARTS - 1, at + 1);
+                best[at] = (c, [node(0, i) as f32, node(1, j) as f32]);
+            }
+        }
+    }
+    best.map(|(c, u)| c.is_finite().then_some(u))
 }
 
 /// The best cuprite coordinate on the `d_top = 0` line: the nearest node, then damped
@@ -487,6 +548,30 @@ mod tests {
     use super::*;
     use crate::testing::table;
     use patina_core::SpecularCoupling;
+
+    #[test]
+    fn folded_colour_maps_do_not_stop_the_search_in_a_local_minimum() {
+        // Thickness pairs whose colours the two table starts used to fit into another basin
+        // (residual 0.006-0.014, above half the noise), found by fitting a 10x10 grid of
+        // (0.05-3 µm cuprite, 0.05-100 µm top) for every top and coupling. The colours come
+        // from the exact forward model, so each has a perfect fit at its own thicknesses.
+        let cases = [
+            (Mineral::Antlerite, SpecularCoupling::Physical, [0.5, 0.5]),
+            (Mineral::BlackCrust, SpecularCoupling::DorseyHanrahan, [1.5, 0.1]),
+            (Mineral::BlackCrust, SpecularCoupling::DorseyHanrahan, [0.3, 0.5]),
+        ];
+        for (top, coupling, d) in cases {
+            let t = table(top, coupling);
+            let target = t.0.albedo(d).to_array();
+            let fit = fit_colour(&t.1, target, &FitOptions::for_top(top)).unwrap();
+            assert!(
+                fit.residual < 0.002,
+                "{top:?} {coupling:?} {d:?}: fitted {:?}, residual {}",
+                fit.thickness,
+                fit.residual
+            );
+        }
+    }
 
     #[test]
     fn out_of_gamut_colours_get_a_clear_residual_and_flag_and_no_nan() {
