@@ -39,6 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         mask: None,
         top: Mineral::Brochantite,
         coupling: SpecularCoupling::Physical,
+        gloss: patina_fit::Gloss::Included,
         environment: None,
         geometry: None,
         noise: 0.01,

@@ -1198,3 +1198,60 @@ fn colours_can_be_plain_arrays() {
     let v: patina_core::glam::Vec3 = Vec3::ONE;
     assert_eq!(v, Vec3::ONE);
 }
+
+#[test]
+fn diffuse_albedo_is_the_body_share_of_the_albedo() {
+    // A white Lambertian with no layer is nothing but its diffuse term: all of its albedo
+    // (1, closed form) is the body's.
+    let white: LayeredMaterial<Vec3> = LayeredMaterial::new(
+        Substrate::diffuse(Vec3::ONE),
+        &[],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let bsdf = white.at(&[]);
+    for (theta, phi) in ENERGY_DIRS {
+        let a = bsdf.diffuse_albedo(dir(theta, phi));
+        assert!(
+            (a - Vec3::ONE).abs().max_element() < 1e-5,
+            "theta {theta}: {a}"
+        );
+    }
+    // An opaque layer that absorbs and does not scatter has no body at all: what it reflects
+    // is its surface's gloss.
+    let mut black = Mineral::Cuprite.layer();
+    black.km = Km::new(Vec3::splat(1e4), Vec3::ZERO).unwrap();
+    let mat = LayeredMaterial::new(
+        materials::copper().substrate(),
+        &[black],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    assert_eq!(mat.at(&[2.0]).diffuse_albedo(dir(30.0, 0.0)), Vec3::ZERO);
+    // Bare metal has no body either.
+    let copper = copper_under(&[Mineral::Cuprite], SpecularCoupling::Physical).unwrap();
+    assert_eq!(copper.at(&[0.0]).diffuse_albedo(dir(30.0, 0.0)), Vec3::ZERO);
+    // Everywhere else it is a part of the whole albedo (eval by quadrature), never more, and
+    // below the horizon nothing.
+    for c in MODELS {
+        let mat = preset_stack(c);
+        for d in [[0.8f32, 0.0, 0.0], [1.0, 0.2, 5.0], [0.3, 0.0, 40.0]] {
+            let bsdf = mat.at(&d);
+            for theta in [0.0f32, 40.0, 75.0] {
+                let wo = dir(theta, 0.0);
+                let body = bsdf.diffuse_albedo(wo);
+                let all = albedo_by_quadrature(&bsdf, wo, 96);
+                for ch in 0..3 {
+                    assert!(
+                        body[ch] >= 0.0 && f64::from(body[ch]) <= all[ch] * 1.01 + 1e-4,
+                        "{c:?} {d:?} theta {theta}: body {body} > albedo {all:?}"
+                    );
+                }
+            }
+        }
+        assert_eq!(
+            mat.at(&[1.0]).diffuse_albedo(Vec3::new(0.0, 1.0, -0.1)),
+            Vec3::ZERO
+        );
+    }
+}

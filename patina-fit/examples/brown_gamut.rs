@@ -1,7 +1,9 @@
 //! How much of the brown range of photographed tarnish the fit's forward model can reach: a
 //! fixed grid of brown colours (sRGB hue 15-45°, saturation 0.3-0.7, value 0.12-0.52, the
 //! browns of weathered copper in photographs) fitted with the cuprite + brochantite stack
-//! (Physical coupling); prints the share flagged out of gamut and the median residual.
+//! (Physical coupling), once with the colours' gloss included (a photograph under diffuse
+//! light) and once excluded (a cross-polarised photograph or a de-lit albedo texture); prints
+//! the share flagged out of gamut and the median residual of each.
 //!
 //! ```text
 //! cargo run --release -p patina-fit --example brown_gamut
@@ -9,7 +11,7 @@
 
 use patina_core::SpecularCoupling;
 use patina_fit::fit::FLAG_OUT_OF_GAMUT;
-use patina_fit::{fit_colour, ColourTable, FitOptions, ForwardModel, Stack};
+use patina_fit::{fit_colour, ColourTable, FitOptions, ForwardModel, Gloss, Stack};
 use patina_maps::Mineral;
 
 /// HSV (hue in degrees) to sRGB-encoded RGB.
@@ -30,10 +32,17 @@ fn decode(c: f32) -> f32 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let model = ForwardModel::new(Stack::new(
-        Mineral::Brochantite,
-        SpecularCoupling::Physical,
-    )?)?;
+    for gloss in [Gloss::Included, Gloss::Excluded] {
+        println!("gloss {gloss:?}:");
+        report(gloss)?;
+    }
+    Ok(())
+}
+
+fn report(gloss: Gloss) -> Result<(), Box<dyn std::error::Error>> {
+    let model = ForwardModel::new(
+        Stack::new(Mineral::Brochantite, SpecularCoupling::Physical)?.with_gloss(gloss),
+    )?;
     let table = ColourTable::build(&model);
     let options = FitOptions::for_top(Mineral::Brochantite);
     let (mut total, mut out, mut residuals) = (0u32, 0u32, Vec::new());

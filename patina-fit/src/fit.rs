@@ -557,8 +557,16 @@ mod tests {
         // from the exact forward model, so each has a perfect fit at its own thicknesses.
         let cases = [
             (Mineral::Antlerite, SpecularCoupling::Physical, [0.5, 0.5]),
-            (Mineral::BlackCrust, SpecularCoupling::DorseyHanrahan, [1.5, 0.1]),
-            (Mineral::BlackCrust, SpecularCoupling::DorseyHanrahan, [0.3, 0.5]),
+            (
+                Mineral::BlackCrust,
+                SpecularCoupling::DorseyHanrahan,
+                [1.5, 0.1],
+            ),
+            (
+                Mineral::BlackCrust,
+                SpecularCoupling::DorseyHanrahan,
+                [0.3, 0.5],
+            ),
         ];
         for (top, coupling, d) in cases {
             let t = table(top, coupling);

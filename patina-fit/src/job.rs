@@ -10,7 +10,7 @@ use patina_maps::{Environment, GeomMaps, Mineral};
 use crate::age::{self, AgeEstimate, AgeOptions, Projection};
 use crate::fit::{self, FitMaps, FitOptions};
 use crate::io;
-use crate::model::{ForwardModel, Stack};
+use crate::model::{ForwardModel, Gloss, Stack};
 use crate::table::ColourTable;
 use crate::FitError;
 
@@ -25,6 +25,8 @@ pub struct FitJob {
     pub top: Mineral,
     /// The coupling the colours are modelled with.
     pub coupling: SpecularCoupling,
+    /// Whether the texture's colours include the surface's gloss.
+    pub gloss: Gloss,
     /// The environment to date with; `None`: the one that explains the colours best.
     pub environment: Option<Environment>,
     /// Optional geometry maps in the texture's space (`patina bake`'s EXR).
@@ -63,10 +65,14 @@ pub fn then_name(delta: f32) -> String {
     format!("then_{}", s.replace('.', "p"))
 }
 
-fn model_for(top: Mineral, coupling: SpecularCoupling) -> Result<ColourTable, FitError> {
-    Ok(ColourTable::build(&ForwardModel::new(Stack::new(
-        top, coupling,
-    )?)?))
+fn model_for(
+    top: Mineral,
+    coupling: SpecularCoupling,
+    gloss: Gloss,
+) -> Result<ColourTable, FitError> {
+    Ok(ColourTable::build(&ForwardModel::new(
+        Stack::new(top, coupling)?.with_gloss(gloss),
+    )?))
 }
 
 /// Runs the job: reads, fits, dates, projects and writes (see [`crate::io`] for the files).
@@ -100,7 +106,7 @@ pub fn run(job: &FitJob) -> Result<FitReport, FitError> {
     })?;
 
     let t0 = Instant::now();
-    let table = model_for(job.top, job.coupling)?;
+    let table = model_for(job.top, job.coupling, job.gloss)?;
     let t_table = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let options = FitOptions {
@@ -131,7 +137,7 @@ pub fn run(job: &FitJob) -> Result<FitReport, FitError> {
         };
         for m in wanted {
             if m != job.top && !extra.iter().any(|t: &ColourTable| t.stack().top == m) {
-                extra.push(model_for(m, job.coupling)?);
+                extra.push(model_for(m, job.coupling, job.gloss)?);
             }
         }
     }

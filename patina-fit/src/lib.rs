@@ -54,7 +54,7 @@ pub use age::{
 };
 pub use fit::{fit_colour, fit_texture, FitMaps, FitOptions, TexelFit};
 pub use job::{FitJob, FitReport};
-pub use model::{ForwardModel, Stack};
+pub use model::{ForwardModel, Gloss, Stack};
 pub use table::{Axis, ColourTable};
 
 /// Why a fit could not be made.

@@ -37,6 +37,37 @@ pub const MU_STRATA: usize = 6;
 /// Directions `wi` drawn from each component density, per `wo`.
 pub const SAMPLES_PER_COMPONENT: usize = 64;
 
+/// What the texture's colours hold of the surface's gloss.
+///
+/// A photograph under diffuse light (an overcast sky, a light tent) records the whole albedo,
+/// the mirror-like reflection of the surface included: a glossy cuprite film reflects about a
+/// tenth of the light at its surface, which puts a floor of about L* 40 under it however dark
+/// its body is. A cross-polarised photograph (how photogrammetry captures albedo) removes that
+/// reflection, as an instrument's gloss trap does (CIE 15's de:8°), and records the body
+/// alone: the light that entered the layers and scattered back out. There bare copper is
+/// black and cuprite brown-black (Leygraf et al. 2019), the browns of de-lit and painted
+/// albedo textures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Gloss {
+    /// The bihemispherical albedo of the whole BSDF (a photograph under diffuse light).
+    #[default]
+    Included,
+    /// The diffuse (body) term's albedo alone (cross-polarised photograph, de-lit texture).
+    Excluded,
+}
+
+impl Gloss {
+    /// Parses `included` or `excluded`.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Gloss> {
+        match name {
+            "included" => Some(Gloss::Included),
+            "excluded" => Some(Gloss::Excluded),
+            _ => None,
+        }
+    }
+}
+
 /// Which two-layer stack to fit: cuprite next to the metal, then `top`, over copper.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Stack {
@@ -44,6 +75,8 @@ pub struct Stack {
     pub top: Mineral,
     /// The specular coupling the colours are modelled with.
     pub coupling: SpecularCoupling,
+    /// Whether the colours include the surface's gloss ([`Gloss::Included`] by default).
+    pub gloss: Gloss,
 }
 
 impl Stack {
@@ -55,7 +88,17 @@ impl Stack {
                 "the top layer must be a green mineral or black_crust, not cuprite",
             ));
         }
-        Ok(Stack { top, coupling })
+        Ok(Stack {
+            top,
+            coupling,
+            gloss: Gloss::Included,
+        })
+    }
+
+    /// The same stack with the colours' gloss as given.
+    #[must_use]
+    pub fn with_gloss(self, gloss: Gloss) -> Self {
+        Stack { gloss, ..self }
     }
 
     /// Layer names, bottom first, as Patina's thickness-map files and scenes spell them.
@@ -193,16 +236,31 @@ impl ForwardModel {
     }
 
     /// Linear RGB hemispherical-diffuse albedo of cuprite `d[0]` µm under `d[1]` µm of the top
-    /// layer, over copper. Negative or non-finite thicknesses count as 0 (as in
-    /// [`LayeredMaterial::at`]).
+    /// layer, over copper, with or without the gloss as the stack's [`Gloss`] says. Negative
+    /// or non-finite thicknesses count as 0 (as in [`LayeredMaterial::at`]).
     #[must_use]
     pub fn albedo(&self, d: [f32; 2]) -> Vec3 {
         let bsdf = self.material.at(&d);
-        let mut acc = Vec3::ZERO;
-        for n in &self.nodes {
-            acc += bsdf.eval(n.wo, n.wi) * n.weight;
+        match self.stack.gloss {
+            Gloss::Included => {
+                let mut acc = Vec3::ZERO;
+                for n in &self.nodes {
+                    acc += bsdf.eval(n.wo, n.wi) * n.weight;
+                }
+                acc
+            }
+            // The body's directional albedo is exact (patina-core's diffuse term), so only the
+            // outgoing directions need the quadrature: the same cosine-weighted strata.
+            Gloss::Excluded => {
+                let mut acc = Vec3::ZERO;
+                for s in 0..MU_STRATA {
+                    let mu = (((s as f32) + 0.5) / MU_STRATA as f32).sqrt();
+                    let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+                    acc += bsdf.diffuse_albedo(wo);
+                }
+                acc / MU_STRATA as f32
+            }
         }
-        acc
     }
 }
 
@@ -280,6 +338,32 @@ mod tests {
         let oxide = m.albedo([0.8, 0.0]);
         assert!(oxide.max_element() < 0.5 * bare.max_element(), "{oxide}");
         let _ = Optics::<f32>::opaque(0.0);
+    }
+
+    #[test]
+    fn without_gloss_cuprite_is_brown_black_and_bare_copper_black() {
+        let m = ForwardModel::new(
+            Stack::new(Mineral::Brochantite, SpecularCoupling::Physical)
+                .unwrap()
+                .with_gloss(Gloss::Excluded),
+        )
+        .unwrap();
+        let full = model(SpecularCoupling::Physical);
+        // Bare metal has no body.
+        assert_eq!(m.albedo([0.0, 0.0]), Vec3::ZERO);
+        for d in [[0.8f32, 0.0], [1.0, 3.0], [0.5, 40.0]] {
+            let (body, all) = (m.albedo(d), full.albedo(d));
+            assert!(
+                (body - all).max_element() <= 1e-4,
+                "{d:?}: body {body} > all {all}"
+            );
+        }
+        // 0.8 µm of cuprite, gloss excluded: brown-black (Leygraf et al. 2019), L* <= 35,
+        // i.e. luminance <= 0.085, red above blue; the gloss included lifts it well above.
+        let body = m.albedo([0.8, 0.0]);
+        let lum = |c: Vec3| c.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+        assert!(lum(body) <= 0.085 && body.x > body.z, "{body}");
+        assert!(lum(full.albedo([0.8, 0.0])) > 2.0 * lum(body));
     }
 
     #[test]

@@ -381,6 +381,7 @@ fn the_job_writes_maps_the_renderer_reads() {
         mask: None,
         top: Mineral::Brochantite,
         coupling: SpecularCoupling::Physical,
+        gloss: patina_fit::Gloss::Included,
         environment: Some(Environment::Urban),
         geometry: None,
         noise: 0.01,

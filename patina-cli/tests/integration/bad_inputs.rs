@@ -538,3 +538,17 @@ fn ray_files_with_far_geometry_or_huge_colours_are_refused_at_the_line() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn an_unknown_fit_option_value_is_refused_before_the_texture_is_read() {
+    let dir = fresh_dir("fit-gloss");
+    let out_dir = dir.join("fit");
+    // The texture does not exist either: the option is checked first, and nothing is written.
+    let out = patina()
+        .args(["fit", "missing.png", "--gloss", "shiny", "-o"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    one_line_error(&out, &["--gloss", "shiny", "included, excluded"]);
+    assert!(!out_dir.exists());
+}

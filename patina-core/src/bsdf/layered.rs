@@ -468,6 +468,25 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         })
     }
 
+    /// The directional albedo at `wo` of the diffuse term alone: the light that entered the
+    /// layers and came back out scattered, without any specular lobe (the gloss that a
+    /// cross-polarised photograph, or an instrument's gloss trap, removes). Exactly the part
+    /// of `∫ eval(wo, wi) cos θi dωi` that the diffuse term contributes; 0 unless `wo` is
+    /// strictly above the horizon and finite.
+    #[inline]
+    #[must_use]
+    pub fn diffuse_albedo(&self, wo: Vec3) -> S {
+        let Some(wo) = unit(wo) else {
+            return S::zero();
+        };
+        let keep = self.film.map_or(1.0, |p| 1.0 - p.coherence);
+        if !(keep > 0.0) {
+            return S::zero();
+        }
+        let (_, yo) = self.exits(wo.z);
+        yo.mul(self.diffuse_albedo).scale(keep)
+    }
+
     /// The number of active specular lobes at this point (top interface first).
     #[inline]
     #[must_use]

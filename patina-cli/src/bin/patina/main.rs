@@ -118,6 +118,10 @@ struct FitArgs {
     /// Coupling: physical, dorsey_hanrahan, pharr or ratio_squared.
     #[arg(long, default_value = "physical")]
     coupling: String,
+    /// What the texture's colours hold of the surface's gloss: `included` (a photograph under
+    /// diffuse light) or `excluded` (a cross-polarised photograph, a de-lit or painted albedo).
+    #[arg(long, default_value = "included")]
+    gloss: String,
     /// Environment to date with: urban, marine, rural, or auto (the best explanation).
     #[arg(long, default_value = "auto")]
     environment: String,
@@ -354,6 +358,7 @@ fn fit_command(args: FitArgs) -> Result<()> {
         texture,
         top,
         coupling,
+        gloss,
         environment,
         mask,
         geometry,
@@ -361,6 +366,12 @@ fn fit_command(args: FitArgs) -> Result<()> {
         then_age,
         output,
     } = args;
+    let gloss = patina_fit::Gloss::from_name(&gloss).ok_or_else(|| {
+        Error::invalid(
+            "--gloss",
+            format!("`{gloss}` is not one of included, excluded"),
+        )
+    })?;
     let (top, coupling, environment) = (top.as_str(), coupling.as_str(), environment.as_str());
     use patina_core::SpecularCoupling;
     let top = match patina_maps::Mineral::from_name(top) {
@@ -422,6 +433,7 @@ fn fit_command(args: FitArgs) -> Result<()> {
         mask,
         top,
         coupling,
+        gloss,
         environment,
         geometry,
         noise,
