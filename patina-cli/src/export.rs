@@ -4,7 +4,9 @@
 //! aged mesh object fits a glTF metallic-roughness material per texel to the layered BSDF at
 //! that texel's thicknesses (`patina_gltf::fit_textures`; the objective is documented in
 //! `patina_gltf::fit`), with each texel's dielectric reflectance through `KHR_materials_ior`
-//! and `KHR_materials_specular`. Writes one `.glb` (each age a material variant through
+//! and `KHR_materials_specular`. Young cuprite's thin film is in the base colour, or with
+//! `--thin-film iridescence` ([`export_glb_with`]) written as `KHR_materials_iridescence` over
+//! a base fitted to the film-free BSDF (`patina_gltf::FittedTextures::film`). Writes one `.glb` (each age a material variant through
 //! `KHR_materials_variants`, the first age the default) and, beside it, the per-texel fit
 //! residual of every object and age as an EXR.
 
@@ -12,8 +14,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::Vec2;
-use patina_gltf::glb::{self, GlbMaterial, GlbMesh, GlbSpecular};
-use patina_gltf::ResidualStats;
+use patina_gltf::glb::{self, GlbIridescence, GlbMaterial, GlbMesh, GlbSpecular};
+use patina_gltf::{FilmExport, ResidualStats};
 
 use crate::pipeline::{self, PipelineProgress, StageTiming};
 use patina_ref_tracer::error::{Error, Result};
@@ -63,15 +65,32 @@ pub fn residual_path(glb: &Path, object: &str, years: f32) -> PathBuf {
     ))
 }
 
-/// Exports the scene's aged mesh objects at every age in `years` to `out` (a `.glb`).
+/// Exports the scene's aged mesh objects at every age in `years` to `out` (a `.glb`), thin
+/// films in the base colour ([`FilmExport::Tint`]; [`export_glb_with`] chooses).
 ///
-/// Errors (one message each) when the scene has no `[aging]` table, ages in screen space, has
-/// no aged mesh objects, an aged mesh has no texture coordinates, or an age is negative or not
-/// finite; and on any IO failure. The file is written atomically.
+/// # Errors
+/// As [`export_glb_with`].
 pub fn export_glb(
     scene: &Scene,
     years: &[f32],
     out: &Path,
+    progress: PipelineProgress<'_>,
+) -> Result<ExportReport> {
+    export_glb_with(scene, years, out, FilmExport::Tint, progress)
+}
+
+/// [`export_glb`] with a choice of how young cuprite's thin film is exported
+/// (`patina export --thin-film`): [`FilmExport::Iridescence`] writes `KHR_materials_iridescence`
+/// on the materials of ages at which some texel's film is coherent.
+///
+/// Errors (one message each) when the scene has no `[aging]` table, ages in screen space, has
+/// no aged mesh objects, an aged mesh has no texture coordinates, or an age is negative or not
+/// finite; and on any IO failure. The file is written atomically.
+pub fn export_glb_with(
+    scene: &Scene,
+    years: &[f32],
+    out: &Path,
+    film_export: FilmExport,
     progress: PipelineProgress<'_>,
 ) -> Result<ExportReport> {
     let aging = scene.aging_table()?;
@@ -173,12 +192,13 @@ pub fn export_glb(
                 }
             }
             progress(&format!("fit {label}y"), 0, 1);
-            let fitted = patina_gltf::fit_textures(
+            let fitted = patina_gltf::fit_textures_with(
                 surface.model(),
                 w,
                 h,
                 &thickness,
                 geom.coverage.as_slice(),
+                film_export,
             );
             progress(&format!("fit {label}y"), 1, 1);
             let exr = residual_path(out, &mesh.name, y);
@@ -197,6 +217,15 @@ pub fn export_glb(
                         .specular_color_png()
                         .map_err(|e| io_error(out, e))?,
                 }),
+                iridescence: match (&fitted.film, fitted.iridescence_png()) {
+                    (Some(film), Some(png)) => Some(GlbIridescence {
+                        ior: film.ior,
+                        thickness_min_nm: patina_gltf::IRIDESCENCE_THICKNESS_MIN_NM,
+                        thickness_max_nm: patina_gltf::iridescence_thickness_max_nm(),
+                        texture_png: png.map_err(|e| io_error(out, e))?,
+                    }),
+                    _ => None,
+                },
             });
             fits.push(ObjectFit {
                 object: mesh.name.clone(),

@@ -145,6 +145,66 @@ impl Directions {
     }
 }
 
+/// What the fit reproduces: the reflected radiance `f cos θi` at every pair of a
+/// [`Directions`] for given layer thicknesses (µm, bottom first). A [`LayeredMaterial`] is its
+/// own BSDF; [`FilmStripped`] is one with its thin film's tint taken out.
+pub trait FitTarget: Sync {
+    /// Number of layers (the thickness space's dimension).
+    fn layer_count(&self) -> usize;
+    /// `f cos θi` at every pair of `dirs`.
+    fn targets(&self, dirs: &Directions, thickness: &[f32]) -> Vec<Vec3>;
+}
+
+impl FitTarget for LayeredMaterial<Vec3> {
+    fn layer_count(&self) -> usize {
+        LayeredMaterial::layer_count(self)
+    }
+
+    fn targets(&self, dirs: &Directions, thickness: &[f32]) -> Vec<Vec3> {
+        dirs.targets(self, thickness)
+    }
+}
+
+/// A material with a thin film ([`LayeredMaterial::with_thin_film`]) as the base of glTF's
+/// `KHR_materials_iridescence`: its BSDF `(1 - c) f_layers + c F_metal tint D G / (4 μo μi)`
+/// with the film's tint set to 1, i.e. `(1 - c) f_layers + c f_metal`, `f_metal` the bare
+/// metal's own lobe (which is exactly the film term without its tint).
+///
+/// That is what the glTF material under the film has to be: glTF's iridescence replaces a
+/// metal's Fresnel term by the film's in the share `c` it is given (`iridescence_strength`)
+/// and computes the film's reflectance from the base colour as the metal's `F0`, so where
+/// the film is fully coherent the base must be the bare metal (not the layers' incoherent
+/// estimate of the same thin oxide), and where it fades the layers take over as in the CPU
+/// BSDF. Fitting to the BSDF with the film would count the film twice.
+#[derive(Clone, Copy, Debug)]
+pub struct FilmStripped<'a> {
+    /// The material with its film (for the film's weight `c`).
+    pub model: &'a LayeredMaterial<Vec3>,
+    /// The same material without it ([`LayeredMaterial::without_thin_film`]).
+    pub free: &'a LayeredMaterial<Vec3>,
+}
+
+impl FitTarget for FilmStripped<'_> {
+    fn layer_count(&self) -> usize {
+        self.model.layer_count()
+    }
+
+    fn targets(&self, dirs: &Directions, thickness: &[f32]) -> Vec<Vec3> {
+        let layers = dirs.targets(self.free, thickness);
+        match self.model.at(thickness).thin_film() {
+            Some((_, c)) => {
+                let metal = dirs.targets(self.free, &[]);
+                layers
+                    .iter()
+                    .zip(metal)
+                    .map(|(&l, m)| (1.0 - c) * l + c * m)
+                    .collect()
+            }
+            None => layers,
+        }
+    }
+}
+
 /// A fitted material and how well it matches.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fit {
@@ -369,22 +429,22 @@ pub fn fit_targets(dirs: &Directions, y: &[Vec3]) -> Fit {
 
 /// The full search at one thickness combination (µm, bottom first).
 #[must_use]
-pub fn fit_direct(dirs: &Directions, model: &LayeredMaterial<Vec3>, thickness: &[f32]) -> Fit {
-    fit_targets(dirs, &dirs.targets(model, thickness))
+pub fn fit_direct<T: FitTarget + ?Sized>(dirs: &Directions, model: &T, thickness: &[f32]) -> Fit {
+    fit_targets(dirs, &model.targets(dirs, thickness))
 }
 
 /// The colour solved in closed form for given `metallic`, `roughness` and dielectric `f0`, and
 /// its residual.
 #[must_use]
-pub fn fit_colour(
+pub fn fit_colour<T: FitTarget + ?Sized>(
     dirs: &Directions,
-    model: &LayeredMaterial<Vec3>,
+    model: &T,
     thickness: &[f32],
     metallic: f32,
     roughness: f32,
     f0: f32,
 ) -> Fit {
-    let y = dirs.targets(model, thickness);
+    let y = model.targets(dirs, thickness);
     let (material, e) =
         Moments::new(dirs, &y, &dirs.lobes(roughness)).solve(metallic, roughness, f0);
     Fit {
@@ -426,7 +486,11 @@ impl ThicknessGrid {
     /// entry per layer of `model`). Runs the node fits in parallel; the result does not depend
     /// on the thread count.
     #[must_use]
-    pub fn build(dirs: &Directions, model: &LayeredMaterial<Vec3>, max_thickness: &[f32]) -> Self {
+    pub fn build<T: FitTarget + ?Sized>(
+        dirs: &Directions,
+        model: &T,
+        max_thickness: &[f32],
+    ) -> Self {
         use rayon::prelude::*;
         let layers = model.layer_count().min(MAX_LAYERS);
         let n = Self::nodes_per_axis(layers);
@@ -528,7 +592,12 @@ impl ThicknessGrid {
     /// The texel fit at `thickness`: interpolated metallic, roughness and `f0`, colour in
     /// closed form.
     #[must_use]
-    pub fn fit(&self, dirs: &Directions, model: &LayeredMaterial<Vec3>, thickness: &[f32]) -> Fit {
+    pub fn fit<T: FitTarget + ?Sized>(
+        &self,
+        dirs: &Directions,
+        model: &T,
+        thickness: &[f32],
+    ) -> Fit {
         let (m, r, f0) = self.interpolate(thickness);
         fit_colour(dirs, model, thickness, m, r, f0)
     }

@@ -1,7 +1,7 @@
 //! A minimal binary glTF 2.0 (`.glb`) writer: triangle meshes with normals and UVs, one
 //! metallic-roughness material per (mesh, variant) with PNG textures, optionally its dielectric
-//! reflectance through `KHR_materials_ior` and `KHR_materials_specular`, and
-//! `KHR_materials_variants` when there is more than one variant. `extensionsUsed` lists exactly
+//! reflectance through `KHR_materials_ior` and `KHR_materials_specular`, optionally a thin film
+//! through `KHR_materials_iridescence`, and `KHR_materials_variants` when there is more than one variant. `extensionsUsed` lists exactly
 //! the extensions the file uses.
 //!
 //! Layout (glTF 2.0 specification, "Binary glTF Layout"): a 12-byte header (`glTF`, version 2,
@@ -41,6 +41,23 @@ pub struct GlbMaterial {
     pub metallic_roughness_png: Vec<u8>,
     /// The dielectric reflectance, or `None` for the core model's fixed `ior = 1.5`.
     pub specular: Option<GlbSpecular>,
+    /// The thin film, or `None` for none (no `KHR_materials_iridescence` on the material).
+    pub iridescence: Option<GlbIridescence>,
+}
+
+/// A material's thin film as `KHR_materials_iridescence`, `iridescenceFactor` 1: one linear PNG
+/// is both the `iridescenceTexture` (red: the film's weight) and the
+/// `iridescenceThicknessTexture` (green: the thickness between the minimum and the maximum).
+#[derive(Clone, Debug)]
+pub struct GlbIridescence {
+    /// `iridescenceIor` (at least 1).
+    pub ior: f32,
+    /// `iridescenceThicknessMinimum`, nm (at least 0).
+    pub thickness_min_nm: f32,
+    /// `iridescenceThicknessMaximum`, nm (at least 0).
+    pub thickness_max_nm: f32,
+    /// The linear PNG, weight in red, thickness in green.
+    pub texture_png: Vec<u8>,
 }
 
 /// A material's dielectric reflectance at normal incidence, `((ior - 1) / (ior + 1))² ×
@@ -92,7 +109,8 @@ const UNSIGNED_INT: u32 = 5125;
 /// The `.glb` bytes for `meshes` with `variants` (one material per variant per mesh; names
 /// shown by viewers that switch variants). Errors when a mesh is empty, its attribute arrays
 /// differ in length, an index is out of range, or a mesh's material count is not the variant
-/// count, or an `ior` is below 1 or not finite.
+/// count, or an `ior` or `iridescenceIor` is below 1 or not finite, or a film thickness bound is
+/// negative or not finite.
 pub fn glb_bytes(meshes: &[GlbMesh], variants: &[String]) -> Result<Vec<u8>, String> {
     if variants.is_empty() {
         return Err("at least one variant (age) is needed".into());
@@ -105,6 +123,7 @@ pub fn glb_bytes(meshes: &[GlbMesh], variants: &[String]) -> Result<Vec<u8>, Str
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut gl_meshes, mut nodes) = (Vec::new(), Vec::new());
     let mut uses_specular = false;
+    let mut uses_iridescence = false;
     for (mi, m) in meshes.iter().enumerate() {
         let n = m.positions.len();
         if n == 0 || m.triangles.is_empty() {
@@ -190,6 +209,23 @@ pub fn glb_bytes(meshes: &[GlbMesh], variants: &[String]) -> Result<Vec<u8>, Str
                 Some(s) => Some((s.ior, tex(&s.specular_color_png))),
                 None => None,
             };
+            let iridescence = match &mat.iridescence {
+                Some(f)
+                    if !(f.ior.is_finite()
+                        && f.ior >= 1.0
+                        && [f.thickness_min_nm, f.thickness_max_nm]
+                            .iter()
+                            .all(|t| t.is_finite() && *t >= 0.0)) =>
+                {
+                    return Err(format!(
+                        "material `{}`: iridescenceIor {} (needs >= 1), thickness {}-{} nm \
+                         (needs >= 0)",
+                        mat.name, f.ior, f.thickness_min_nm, f.thickness_max_nm
+                    ));
+                }
+                Some(f) => Some((f, tex(&f.texture_png))),
+                None => None,
+            };
             materials.push(json!({
                 "name": mat.name,
                 "pbrMetallicRoughness": {
@@ -206,6 +242,23 @@ pub fn glb_bytes(meshes: &[GlbMesh], variants: &[String]) -> Result<Vec<u8>, Str
                     "KHR_materials_ior": {"ior": ior},
                     "KHR_materials_specular": {"specularColorTexture": {"index": spec_tex}}
                 });
+            }
+            if let Some((f, film_tex)) = iridescence {
+                uses_iridescence = true;
+                let last = materials.len() - 1;
+                let ext = json!({
+                    "iridescenceFactor": 1.0,
+                    "iridescenceTexture": {"index": film_tex},
+                    "iridescenceIor": f.ior,
+                    "iridescenceThicknessMinimum": f.thickness_min_nm,
+                    "iridescenceThicknessMaximum": f.thickness_max_nm,
+                    "iridescenceThicknessTexture": {"index": film_tex}
+                });
+                let extensions = &mut materials[last]["extensions"];
+                if extensions.is_null() {
+                    *extensions = json!({});
+                }
+                extensions["KHR_materials_iridescence"] = ext;
             }
             mappings.push(json!({"material": materials.len() - 1, "variants": [vi]}));
         }
@@ -243,6 +296,9 @@ pub fn glb_bytes(meshes: &[GlbMesh], variants: &[String]) -> Result<Vec<u8>, Str
     let mut used = Vec::new();
     if uses_specular {
         used.extend(["KHR_materials_ior", "KHR_materials_specular"]);
+    }
+    if uses_iridescence {
+        used.push("KHR_materials_iridescence");
     }
     if variants.len() > 1 {
         used.push("KHR_materials_variants");

@@ -47,10 +47,27 @@ pub mod glb;
 
 use glam::Vec3;
 use patina_core::bsdf::{LayeredMaterial, MAX_LAYERS};
+use patina_core::optics::film_table::FilmTable;
 use rayon::prelude::*;
 
 pub use brdf::GltfMaterial;
-pub use fit::{Directions, Fit, ThicknessGrid};
+pub use fit::{Directions, FilmStripped, Fit, FitTarget, ThicknessGrid};
+
+/// How [`fit_textures_with`] exports the bottom layer's thin film
+/// ([`LayeredMaterial::with_thin_film`]); see the
+/// [crate documentation](crate#thin-films-khr_materials_iridescence) for what each costs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FilmExport {
+    /// The film's colour in the fitted base colour (the base is fitted to the BSDF with its
+    /// film): exact at normal incidence, without the film's change of hue with angle. No
+    /// extension; [`fit_textures`]'s behaviour.
+    #[default]
+    Tint,
+    /// The film as `KHR_materials_iridescence` ([`FittedTextures::film`]) over a base fitted
+    /// to the film-free BSDF: the viewer's film changes hue with angle, but its non-absorbing,
+    /// fixed-index film over a dielectric-like base reproduces Cu₂O on copper poorly.
+    Iridescence,
+}
 
 /// Summary of the per-texel residuals of one fitted texture.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +98,33 @@ pub struct FittedTextures {
     pub residual: Vec<f32>,
     /// The summary.
     pub stats: ResidualStats,
+    /// The bottom layer's thin film as `KHR_materials_iridescence`, when the model has one
+    /// ([`LayeredMaterial::with_thin_film`]) and it is coherent at some covered texel; `None`
+    /// otherwise (and then every field above is what it was before the film was exported).
+    pub film: Option<FilmTexture>,
+}
+
+/// The thin film of a fitted texture, for `KHR_materials_iridescence` (see the
+/// [crate documentation](crate#thin-films-khr_materials_iridescence)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilmTexture {
+    /// `iridescenceIor`: the film's luminance-weighted mean real index ([`FilmTable::film_ior`]).
+    pub ior: f32,
+    /// Per texel (as [`FittedTextures::materials`]) `(coherence, thickness_nm)`: the film's
+    /// weight in the BSDF ([`LayeredBsdf::thin_film`](patina_core::bsdf::LayeredBsdf::thin_film), 0 where it is absent, incoherent or
+    /// uncovered) and its thickness in nm (0 where the weight is 0).
+    pub texels: Vec<[f32; 2]>,
+}
+
+/// `iridescenceThicknessMinimum`, nm: the thickness texture's 0 is no film.
+pub const IRIDESCENCE_THICKNESS_MIN_NM: f32 = 0.0;
+
+/// `iridescenceThicknessMaximum`, nm: the thickness texture's 1, the end of patina-core's film
+/// table ([`FilmTable::max_thickness_nm`], where its coherence has fallen to 0), so that every
+/// coherent film fits the 8-bit texture at about 1.2 nm per step.
+#[must_use]
+pub fn iridescence_thickness_max_nm() -> f32 {
+    FilmTable::max_thickness_nm()
 }
 
 /// Fits every covered texel: `thickness[i]` holds texel `i`'s layer thicknesses (µm, bottom
@@ -90,6 +134,9 @@ pub struct FittedTextures {
 /// Builds a [`ThicknessGrid`] up to the largest thickness per layer, then fits each distinct
 /// thickness combination among the covered texels from it ([`ThicknessGrid::fit`]) once, in
 /// parallel; bit-identical for any thread count, and to fitting every texel on its own.
+///
+/// The bottom layer's thin film, if any, stays in the base colour ([`FilmExport::Tint`]; see
+/// [`fit_textures_with`] for the alternative).
 ///
 /// # Panics
 /// When `thickness` or `coverage` is not `width * height` long (a caller bug, not user input).
@@ -101,8 +148,64 @@ pub fn fit_textures(
     thickness: &[[f32; MAX_LAYERS]],
     coverage: &[bool],
 ) -> FittedTextures {
+    fit_textures_with(model, width, height, thickness, coverage, FilmExport::Tint)
+}
+
+/// [`fit_textures`] with a choice of how to export the thin film.
+///
+/// With [`FilmExport::Iridescence`], when `model` has a thin film that is coherent at some
+/// covered texel, the film is returned
+/// as [`FittedTextures::film`] and every texel's material is fitted to the film-free BSDF
+/// ([`LayeredMaterial::without_thin_film`]), so that the viewer's iridescence is not added to a
+/// base colour that already holds the film's tint (see the
+/// [crate documentation](crate#thin-films-khr_materials_iridescence)). Otherwise the fit is the
+/// one of `model` as it is, bit for bit [`fit_textures`]'s.
+///
+/// # Panics
+/// When `thickness` or `coverage` is not `width * height` long (a caller bug, not user input).
+#[must_use]
+pub fn fit_textures_with(
+    model: &LayeredMaterial<Vec3>,
+    width: usize,
+    height: usize,
+    thickness: &[[f32; MAX_LAYERS]],
+    coverage: &[bool],
+    film_export: FilmExport,
+) -> FittedTextures {
     assert_eq!(thickness.len(), width * height, "thickness length");
     assert_eq!(coverage.len(), width * height, "coverage length");
+    // The film's weight and thickness per covered texel, from patina-core's own BSDF (the same
+    // coherence, and the same hiding by the layers above, as the renderer's).
+    let film_texels: Vec<[f32; 2]> =
+        if film_export == FilmExport::Iridescence && model.has_thin_film() {
+            thickness
+                .par_iter()
+                .zip(coverage.par_iter())
+                .with_min_len(4096)
+                .map(|(d, &c)| {
+                    c.then(|| model.at(d).thin_film())
+                        .flatten()
+                        .map_or([0.0, 0.0], |(nm, w)| [w, nm])
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+    let film = model
+        .thin_film()
+        .filter(|_| film_texels.iter().any(|t| t[0] > 0.0))
+        .map(|table| FilmTexture {
+            ior: table.film_ior(),
+            texels: film_texels,
+        });
+    // With the film exported on its own, the base is fitted to the BSDF with the film's tint
+    // taken out (FilmStripped's documentation says why).
+    let free = film.as_ref().map(|_| model.clone().without_thin_film());
+    let stripped = free.as_ref().map(|free| FilmStripped { model, free });
+    let target: &dyn FitTarget = match &stripped {
+        Some(s) => s,
+        None => model,
+    };
     let dirs = Directions::standard();
     let mut max_d = [0.0f32; MAX_LAYERS];
     for (d, _) in thickness.iter().zip(coverage).filter(|(_, &c)| c) {
@@ -112,7 +215,7 @@ pub fn fit_textures(
             }
         }
     }
-    let grid = ThicknessGrid::build(&dirs, model, &max_d[..model.layer_count()]);
+    let grid = ThicknessGrid::build(&dirs, target, &max_d[..model.layer_count()]);
     let layers = model.layer_count().min(MAX_LAYERS);
     // A fit is a function of the texel's thicknesses alone, and textures repeat them (every
     // texel of new copper, sheltered texels without green): fit each distinct combination
@@ -135,7 +238,7 @@ pub fn fit_textures(
     let distinct_fits: Vec<Fit> = distinct
         .par_iter()
         .with_min_len(64)
-        .map(|k| grid.fit(&dirs, model, &k.map(f32::from_bits)[..layers]))
+        .map(|k| grid.fit(&dirs, target, &k.map(f32::from_bits)[..layers]))
         .collect();
     let fits: Vec<Option<Fit>> = thickness
         .par_iter()
@@ -199,6 +302,7 @@ pub fn fit_textures(
         materials,
         residual,
         stats,
+        film,
     }
 }
 
@@ -302,6 +406,22 @@ impl FittedTextures {
             })
             .collect();
         png(self.width, self.height, rgb)
+    }
+
+    /// The `KHR_materials_iridescence` texture, a linear PNG (`None` without a film): red the
+    /// film's weight (`iridescenceTexture`, with `iridescenceFactor` 1), green its thickness
+    /// between [`IRIDESCENCE_THICKNESS_MIN_NM`] and [`iridescence_thickness_max_nm`]
+    /// (`iridescenceThicknessTexture`), blue 0.
+    pub fn iridescence_png(&self) -> Option<Result<Vec<u8>, String>> {
+        let film = self.film.as_ref()?;
+        let q = |x: f32| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+        let span = iridescence_thickness_max_nm() - IRIDESCENCE_THICKNESS_MIN_NM;
+        let rgb = film
+            .texels
+            .iter()
+            .flat_map(|&[w, nm]| [q(w), q((nm - IRIDESCENCE_THICKNESS_MIN_NM) / span), 0])
+            .collect();
+        Some(png(self.width, self.height, rgb))
     }
 
     /// The per-texel relative residual as a one-channel (`residual`) float EXR, written

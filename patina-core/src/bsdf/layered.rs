@@ -154,6 +154,20 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         }
     }
 
+    /// The bottom layer's thin film at this point, where the material has one
+    /// ([`LayeredMaterial::with_thin_film`]) and it is still coherent: `(thickness_nm,
+    /// coherence)`, the BSDF being `(1 - coherence) f_layers + coherence F_metal tint D G /
+    /// (4 μo μi)`. `coherence` is [`FilmTable::coherence`] of the thickness times `1 - w` of
+    /// every layer above (their optical presence), in `(0, 1]`; `None` where there is no film,
+    /// it is 0 or at least [`FilmTable::max_thickness_nm`] thick, or hidden. Exporters that
+    /// model the film themselves (glTF's `KHR_materials_iridescence`) read its weight here
+    /// rather than recomputing it.
+    #[inline]
+    #[must_use]
+    pub fn thin_film(&self) -> Option<(f32, f32)> {
+        self.film.map(|p| (p.nm, p.coherence))
+    }
+
     /// The active lobes (top interface first).
     #[inline(always)]
     pub(super) fn lobes(&self) -> &[ActiveLobe<'a, S>] {

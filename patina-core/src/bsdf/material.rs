@@ -460,6 +460,16 @@ impl<S: Spectrum> LayeredMaterial<S> {
         Ok(self)
     }
 
+    /// The same material without its thin film: the BSDF the layers alone give, which is
+    /// what the film term of [`LayeredMaterial::with_thin_film`] is mixed with. Exporters that
+    /// model the film separately fit their base material to it, so that the film is not
+    /// counted twice. A material without a film is returned unchanged.
+    #[must_use]
+    pub fn without_thin_film(mut self) -> Self {
+        self.film = None;
+        self
+    }
+
     /// Whether [`LayeredMaterial::with_thin_film`] gave the bottom layer a film.
     #[inline]
     #[must_use]

@@ -26,7 +26,7 @@
 //! assert!(bare.x > bare.y && bare.y > bare.z);
 //! ```
 
-use super::cie::srgb_weights;
+use super::cie::{srgb_weights, CMF_1931_2DEG, D65};
 use super::complex::Complex;
 use super::measured::Nk;
 use super::thin_film::FilmStack;
@@ -50,6 +50,8 @@ pub struct FilmTable {
     /// `rgb` over the bare metal's (`rgb[0]`) at the same angle: the film's tint.
     tint: [[Vec3; COS_NODES]; THICKNESS_NODES],
     roughness: f32,
+    /// The film's real index averaged over the visible, weighted by luminance.
+    film_ior: f32,
 }
 
 impl FilmTable {
@@ -91,10 +93,18 @@ impl FilmTable {
                 }));
             }
         }
+        // The luminance weights ȳ(λ) D65(λ): the index where the eye sees the film's colours.
+        let (mut n_sum, mut w_sum) = (0.0f64, 0.0f64);
+        for (band, (cmf, e)) in CMF_1931_2DEG.iter().zip(D65).enumerate() {
+            let w = f64::from(cmf[1]) * f64::from(e);
+            n_sum += w * f64::from(film.n[band]);
+            w_sum += w;
+        }
         FilmTable {
             rgb: sums.map(|row| row.map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32))),
             tint,
             roughness: roughness as f32,
+            film_ior: (n_sum / w_sum) as f32,
         }
     }
 
@@ -110,6 +120,16 @@ impl FilmTable {
     #[must_use]
     pub fn roughness(&self) -> f32 {
         self.roughness
+    }
+
+    /// The film's real index of refraction averaged over the visible, weighted by luminance
+    /// (`Σ ȳ(λ) D65(λ) n(λ) / Σ ȳ(λ) D65(λ)` over the table's bands): the one index a model with
+    /// a non-dispersive, non-absorbing film (glTF's `KHR_materials_iridescence`) is given to
+    /// stand for this film (about 2.9 for Cu₂O).
+    #[inline]
+    #[must_use]
+    pub fn film_ior(&self) -> f32 {
+        self.film_ior
     }
 
     /// The tabulated value at thickness node `i` and cosine node `j` (see the module docs).

@@ -104,6 +104,12 @@ enum Command {
         /// Output .glb (default: `out/<scene name>.glb`).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Young cuprite's interference colours: `tint` in the base colour (exact at normal
+        /// incidence, no change of hue with angle), or `iridescence` as
+        /// KHR_materials_iridescence (hue changes with angle; colours far less accurate,
+        /// see the README).
+        #[arg(long, default_value = "tint", value_parser = ["tint", "iridescence"])]
+        thin_film: String,
     },
 }
 
@@ -308,7 +314,13 @@ fn run(command: Command) -> Result<()> {
             scene,
             years,
             output,
+            thin_film,
         } => {
+            let film = if thin_film == "iridescence" {
+                patina_gltf::FilmExport::Iridescence
+            } else {
+                patina_gltf::FilmExport::Tint
+            };
             let mut s = Scene::load(&scene)?;
             // Scanned meshes rarely have UVs: give them an atlas, as `age` does.
             s.generate_missing_uvs()?;
@@ -326,7 +338,9 @@ fn run(command: Command) -> Result<()> {
             }
             let bars = StageBars::new();
             let report =
-                patina_cli::export::export_glb(&s, &years, &out, &|l, d, t| bars.update(l, d, t))?;
+                patina_cli::export::export_glb_with(&s, &years, &out, film, &|l, d, t| {
+                    bars.update(l, d, t)
+                })?;
             for f in &report.fits {
                 println!(
                     "{} at {} y: fit residual (relative RMS radiance) mean {:.4}, p95 {:.4}, \
