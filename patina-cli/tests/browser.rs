@@ -11,8 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glam::Vec3;
-use patina_cli::export::export_glb;
+use patina_cli::export::{export_glb, export_glb_with};
 use patina_cli::gltf_render::{render_direct, Shading};
+use patina_gltf::FilmExport;
 use patina_ref_tracer::Scene;
 
 /// The statue's mean colour in the browser within 12 % (of the brightest channel) of Patina's.
@@ -66,9 +67,24 @@ fn three_js_in_chromium_matches_patina() {
     let models = scene.material_models().unwrap();
     let (w, h) = (camera.width() as usize, camera.height() as usize);
     let mut sheet = image::RgbImage::new((2 * w) as u32, (3 * h) as u32);
-    for (row, years) in [0.0f32, 20.0, 100.0].into_iter().enumerate() {
-        let glb = dir.join(format!("statue_{years}.glb"));
-        export_glb(&scene, &[years], &glb, &|_, _, _| {}).unwrap();
+    // The three checked ages, then a week-old statue (a coherent cuprite film everywhere)
+    // exported both ways, whose differences are reported, not checked: three.js's film is
+    // KHR_materials_iridescence's, which the patina-gltf docs measure far from Patina's.
+    let cases = [
+        (0.0f32, FilmExport::Tint),
+        (20.0, FilmExport::Tint),
+        (100.0, FilmExport::Tint),
+        (0.02, FilmExport::Tint),
+        (0.02, FilmExport::Iridescence),
+    ];
+    for (row, (years, film)) in cases.into_iter().enumerate() {
+        let checked = row < 3;
+        let glb = dir.join(format!("statue_{years}_{film:?}.glb"));
+        if film == FilmExport::Tint {
+            export_glb(&scene, &[years], &glb, &|_, _, _| {}).unwrap();
+        } else {
+            export_glb_with(&scene, &[years], &glb, film, &|_, _, _| {}).unwrap();
+        }
         let shot = dir.join(format!("shot_{years}.png"));
         let run = Command::new("node")
             .arg(root().join("tools/gltf/browser.mjs"))
@@ -96,18 +112,22 @@ fn three_js_in_chromium_matches_patina() {
                 sb += Vec3::new(linear(px[0]), linear(px[1]), linear(px[2]));
                 n += 1;
             }
-            let p = l.to_array().map(patina_gltf::srgb8);
-            sheet.put_pixel((i % w) as u32, (row * h + i / w) as u32, image::Rgb(p));
-            sheet.put_pixel((w + i % w) as u32, (row * h + i / w) as u32, image::Rgb(px));
+            if checked {
+                let p = l.to_array().map(patina_gltf::srgb8);
+                sheet.put_pixel((i % w) as u32, (row * h + i / w) as u32, image::Rgb(p));
+                sheet.put_pixel((w + i % w) as u32, (row * h + i / w) as u32, image::Rgb(px));
+            }
         }
         assert!(n > 5000, "{n} statue pixels");
         let (sp, sb) = (sp / n as f32, sb / n as f32);
         let rel = (sb - sp).abs() / sp.max_element();
         println!(
-            "{years} years: statue mean linear colour Patina {sp:?}, three.js {sb:?}, \
-             difference / brightest channel {rel:?}"
+            "{years} years ({film:?}): statue mean linear colour Patina {sp:?}, three.js \
+             {sb:?}, difference / brightest channel {rel:?}"
         );
-        assert!(rel.max_element() < MEAN_TOLERANCE, "{years} y: {rel:?}");
+        if checked {
+            assert!(rel.max_element() < MEAN_TOLERANCE, "{years} y: {rel:?}");
+        }
     }
     if let Ok(path) = std::env::var("PATINA_BROWSER_SHEET") {
         sheet.save(&path).unwrap();

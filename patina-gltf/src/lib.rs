@@ -16,8 +16,52 @@
 //! - [`fit_textures`]: fits a whole texture from per-texel thicknesses, in parallel and
 //!   deterministically, and encodes `baseColorTexture` / `metallicRoughnessTexture` /
 //!   `specularColorTexture` PNGs.
-//! - [`glb`]: meshes + materials (+ `KHR_materials_ior` and `KHR_materials_specular`, and
-//!   `KHR_materials_variants` for several ages) to `.glb`.
+//! - [`glb`]: meshes + materials (+ `KHR_materials_ior` and `KHR_materials_specular`,
+//!   optionally `KHR_materials_iridescence`, and `KHR_materials_variants` for several ages) to
+//!   `.glb`.
+//!
+//! # Thin films (`KHR_materials_iridescence`)
+//!
+//! patina-core gives young cuprite on copper its interference colours
+//! ([`LayeredMaterial::with_thin_film`]: the BSDF is `(1 - c) f_layers + c F_metal tint D G /
+//! (4 μo μi)`, `c` the film's coherence times `1 - w` of the layers above it). The export
+//! offers two ways to carry that film ([`FilmExport`], chosen with [`fit_textures_with`]):
+//!
+//! - [`FilmExport::Tint`] (the default, [`fit_textures`]): the base is fitted to the BSDF with
+//!   its film, so the film's colour is in the base colour. Exact at normal incidence; at 60°
+//!   the metal's Schlick Fresnel keeps the normal-incidence hue where the film's own moves
+//!   (ΔE\*ab median 6.1, worst 14.1 over 20-250 nm).
+//! - [`FilmExport::Iridescence`]: where some covered texel's film is coherent, the material
+//!   gets `KHR_materials_iridescence` with `iridescenceFactor` 1 and one linear texture
+//!   ([`FittedTextures::iridescence_png`]) that is both the `iridescenceTexture` (red: `c`, from
+//!   [`LayeredBsdf::thin_film`](patina_core::bsdf::LayeredBsdf::thin_film)) and the
+//!   `iridescenceThicknessTexture` (green: the cuprite's thickness over
+//!   [`IRIDESCENCE_THICKNESS_MIN_NM`] = 0 to [`iridescence_thickness_max_nm`] = 300 nm, the
+//!   end of the film table, about 1.2 nm per step). `iridescenceIor` is Cu₂O's real index
+//!   averaged over the visible with luminance weights ([`FilmTable::film_ior`], 3.07 from
+//!   patina-core's measured `n`; the schema only requires at least 1). The base is fitted to
+//!   the BSDF with the film's tint set to 1 ([`FilmStripped`]): glTF's film replaces the
+//!   metal's Fresnel term in the share `c` and takes the base colour as the metal's `F0`, so
+//!   the base must be the bare metal where the film is coherent, and the layers where it has
+//!   faded; fitting it to the BSDF with its film would count the film twice. The reported
+//!   residual of such texels is the base's against that target, not the film's.
+//!
+//! How well a viewer's film reproduces patina-core's ([`FilmTable`], `tests/iridescence.rs`,
+//! which implements the extension's `iridescent_fresnel` from the specification as an oracle):
+//! against the table's linear-sRGB reflectance over 20-250 nm, with copper's own `F0` as the
+//! base, ΔE\*ab is median 45.6 and worst 84.8 at normal incidence, median 42.5 and worst 79.8
+//! at 60°; the relative RGB difference (largest channel difference over the brightest
+//! channel) median 0.64, worst 2.5. The extension's film is a non-absorbing dielectric of one
+//! index over a base treated as a dielectric whose index comes from its `F0`: Cu₂O absorbs
+//! in the blue and green (its first green minimum is at 20 nm, the extension's at 40-50 nm),
+//! copper under it reflects with a phase near -π/2 rather than the 0 or π the extension
+//! allows, and the film's roughness averages the fringes out at a few hundred nm while the
+//! extension's keep swinging. Even the extension's default index 1.3 (a weak film that barely
+//! changes copper) scores better (median 28.0 / 22.2), and a free per-thickness choice of the
+//! exported thickness does not get below a median of about 15-20 (measured while designing
+//! this, not shipped: the best thickness jumps, which texture filtering would smear). So the
+//! film's change of hue with angle costs most of its colour accuracy, and the iridescent
+//! export is opt-in.
 //!
 //! This crate knows nothing about scenes or rays: the `patina export` command (in
 //! `patina-ref-tracer`) bakes and ages a scene, reads each texel's thicknesses and calls it.

@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use patina_cli::export::{export_glb, residual_path};
+use patina_cli::export::{export_glb, export_glb_with, residual_path};
+use patina_gltf::FilmExport;
 use patina_ref_tracer::Scene;
 
 fn data(name: &str) -> PathBuf {
@@ -117,6 +118,52 @@ fn cli_export_reads_back_with_the_gltf_crate() {
             assert_eq!(png_size(png), (128, 128));
         }
     }
+}
+
+/// The JSON chunk of a `.glb`.
+fn json_chunk(glb: &[u8]) -> String {
+    let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    String::from_utf8(glb[20..20 + len].to_vec()).unwrap()
+}
+
+#[test]
+fn thin_film_iridescence_is_written_only_where_the_film_is_coherent() {
+    let scene = Scene::load(&data("statue_export.toml")).unwrap();
+    let dir = fresh_dir("film");
+    let export = |years: &[f32], film: FilmExport, name: &str| {
+        let out = dir.join(name);
+        export_glb_with(&scene, years, &out, film, &|_, _, _| {}).unwrap();
+        std::fs::read(&out).unwrap()
+    };
+    // A week: a few nm of cuprite, a coherent film on every texel; 20 years: none is left.
+    let film = export(&[0.02, 20.0], FilmExport::Iridescence, "film.glb");
+    let json = json_chunk(&film);
+    assert_eq!(
+        json.matches("\"KHR_materials_iridescence\":{").count(),
+        1,
+        "{json}"
+    );
+    assert!(json.contains("\"extensionsUsed\":[\"KHR_materials_ior\",\"KHR_materials_specular\",\"KHR_materials_iridescence\",\"KHR_materials_variants\"]"), "{json}");
+    // Read back by an independent reader that does not know the extension (it must ignore it).
+    let glb = gltf::Gltf::from_slice(&film).unwrap();
+    let names: Vec<_> = glb
+        .document
+        .materials()
+        .map(|m| m.name().unwrap().to_string())
+        .collect();
+    assert_eq!(names, ["statue_0.02y", "statue_20y"]);
+
+    // Without a coherent film the option changes nothing, byte for byte, and by default the
+    // film stays in the base colour with no extension.
+    let old = export(&[20.0], FilmExport::Iridescence, "old_film.glb");
+    let old_default = export(&[20.0], FilmExport::Tint, "old_default.glb");
+    assert!(
+        old == old_default,
+        "the 20-year export differs with the option"
+    );
+    assert!(!json_chunk(&old).contains("iridescence"));
+    let young_default = export(&[0.02], FilmExport::Tint, "young_default.glb");
+    assert!(!json_chunk(&young_default).contains("iridescence"));
 }
 
 #[test]
