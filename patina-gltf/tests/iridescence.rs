@@ -238,9 +238,9 @@ fn gltf_iridescence_against_the_cpu_film() {
     // Regression bounds a little above what was measured (README and crate docs give the
     // numbers): a change of the export's parameters or of either model shows here. The
     // finding they pin down is that the extension's film is no match for this one.
-    for k in 0..2 {
-        assert!(acc[k][1] < 50.0 && acc[k][0] < 90.0, "{k}: {:?}", acc[k]);
-        assert!(acc[k][1] > tint_60, "{k}: {:?} vs tint {tint_60}", acc[k]);
+    for (k, a) in acc.iter().enumerate() {
+        assert!(a[1] < 50.0 && a[0] < 90.0, "{k}: {a:?}");
+        assert!(a[1] > tint_60, "{k}: {a:?} vs tint {tint_60}");
     }
 }
 
