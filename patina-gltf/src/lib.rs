@@ -51,14 +51,14 @@
 //! against the table's linear-sRGB reflectance over 20-250 nm, with copper's own `F0` as the
 //! base, ΔE\*ab is median 45.6 and worst 84.8 at normal incidence, median 42.5 and worst 79.8
 //! at 60°; the relative RGB difference (largest channel difference over the brightest
-//! channel) median 0.64, worst 2.5. The extension's film is a non-absorbing dielectric of one
+//! channel) median 0.64 at both angles, worst 2.5 at normal incidence and 2.0 at 60°. The extension's film is a non-absorbing dielectric of one
 //! index over a base treated as a dielectric whose index comes from its `F0`: Cu₂O absorbs
 //! in the blue and green (its first green minimum is at 20 nm, the extension's at 40-50 nm),
 //! copper under it reflects with a phase near -π/2 rather than the 0 or π the extension
 //! allows, and the film's roughness averages the fringes out at a few hundred nm while the
 //! extension's keep swinging. Even the extension's default index 1.3 (a weak film that barely
 //! changes copper) scores better (median 28.0 / 22.2), and a free per-thickness choice of the
-//! exported thickness does not get below a median of about 15-20 (measured while designing
+//! exported thickness does not get below a median of about 15 (60°) to 22 (0°) (measured while designing
 //! this, not shipped: the best thickness jumps, which texture filtering would smear). So the
 //! film's change of hue with angle costs most of its colour accuracy, and the iridescent
 //! export is opt-in.
