@@ -1,0 +1,311 @@
+//! A headless Bevy render of a Patina sphere against patina-core, pixel by pixel.
+//!
+//! The scene: a unit sphere of copper under 0.8 µm of cuprite and 12 µm of brochantite (the
+//! Physical coupling), seen by an orthographic camera, lit by one directional light; no shadows,
+//! no ambient light, no tonemapping, no dithering, no MSAA, rendered to an `Rgba32Float` image
+//! (Bevy renders straight into the target's format when the camera is not HDR, so nothing is
+//! quantised). Each pixel of the render must equal `f(wo, wi) · cos θi · E` as patina-core
+//! evaluates it at the pixel's analytic sphere normal, within 1% (relative). `E` is the light's
+//! illuminance times the camera's exposure, the scale Bevy's own PBR shader applies.
+//!
+//! Tolerance. patina-wgsl equals patina-core to 1e-4 on the same inputs; what differs here are
+//! the inputs. The GPU shades the tessellated sphere (an icosphere, 7 subdivisions, edges of
+//! 0.5°) with interpolated vertex normals at the rasterised point, the CPU the exact sphere at
+//! the pixel centre: the normals differ by about 1e-4 rad, which moves the sharpest lobe here
+//! (copper's GGX, α = 0.15) by well under 0.5%. Pixels within the outer 1 - n·v < 0.8 ring are
+//! left out (n·v < 0.2), where the facets' silhouette and the grazing view make the comparison
+//! about geometry rather than shading; where the expected value is below 1e-3 of the image's
+//! peak (the terminator), the difference is taken relative to that floor.
+//!
+//! Without a Vulkan adapter the test is skipped with a notice, unless `PATINA_REQUIRE_GPU=1`
+//! (as CI sets), which makes it fail.
+
+use std::sync::{Arc, Mutex};
+
+use bevy::app::PluginsState;
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::{Exposure, RenderTarget, ScalingMode};
+use bevy::core_pipeline::tonemapping::{DebandDither, Tonemapping};
+use bevy::prelude::*;
+use bevy::render::gpu_readback::{Readback, ReadbackComplete};
+use bevy::render::render_resource::{TextureFormat, TextureUsages};
+use bevy::render::settings::{Backends, WgpuSettings};
+use bevy::render::storage::ShaderBuffer;
+use bevy::render::RenderPlugin;
+use bevy::window::ExitCondition;
+use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
+use patina_core::bsdf::SpecularCoupling;
+use patina_core::glam::Vec3 as CoreVec3;
+use patina_core::materials::{copper_under, Mineral};
+use patina_wgsl::MaterialBuffers;
+
+/// Image side in pixels: a multiple of 16, so a row of `Rgba32Float` texels (16 bytes each) is
+/// a multiple of the 256-byte row alignment of texture readback and needs no unpadding.
+const SIZE: u32 = 128;
+/// Half the orthographic view's side, in world units; the sphere's radius is 1.
+const HALF_VIEW: f32 = 1.1;
+/// Thickness in µm, bottom first: cuprite on the copper, brochantite over it.
+const THICKNESS: [f32; 2] = [0.8, 12.0];
+/// The light's illuminance (lux) and the camera's EV100: exposure 1 / 1.2, so the values are
+/// of order 1.
+const ILLUMINANCE: f32 = 3.0;
+const EV100: f32 = 0.0;
+/// Pixels with n·v below this are not compared (see the module docs).
+const MIN_COS_VIEW: f32 = 0.2;
+const REL: f32 = 0.01;
+/// Frames to wait for the render before giving up.
+const MAX_FRAMES: usize = 200;
+
+/// Direction toward the light (world; the camera looks down -z from +z): off the view axis, so
+/// the highlight, the body colour and the terminator are all on the visible disc.
+fn to_light() -> Vec3 {
+    Vec3::new(0.45, 0.5, 0.75).normalize()
+}
+
+/// True when a Vulkan adapter exists; otherwise a notice (or, with `PATINA_REQUIRE_GPU=1`, a
+/// panic). Bevy's renderer would panic on its own without one; asking wgpu first lets the test
+/// skip on a machine without Vulkan.
+fn vulkan_available(what: &str) -> bool {
+    let require = std::env::var("PATINA_REQUIRE_GPU").is_ok_and(|v| v == "1");
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    desc.backends = wgpu::Backends::VULKAN;
+    let instance = wgpu::Instance::new(desc);
+    match bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
+    {
+        Ok(_) => true,
+        Err(e) if require => panic!(
+            "{what}: no Vulkan adapter ({e}) and PATINA_REQUIRE_GPU=1; install Mesa's lavapipe \
+             (apt-get install mesa-vulkan-drivers libvulkan1)"
+        ),
+        Err(e) => {
+            // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "NOTICE {what}: skipped, no Vulkan adapter ({e}); set PATINA_REQUIRE_GPU=1 to \
+                 make this an error"
+            );
+            false
+        }
+    }
+}
+
+/// Renders the scene and returns the image, `SIZE × SIZE` RGBA f32 texels, rows top first.
+fn render() -> Vec<[f32; 4]> {
+    let mut app = App::new();
+    app.add_plugins((
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: ExitCondition::DontExit,
+                close_when_requested: false,
+                ..default()
+            })
+            .set(RenderPlugin {
+                render_creation: WgpuSettings {
+                    backends: Some(Backends::VULKAN),
+                    ..default()
+                }
+                .into(),
+                synchronous_pipeline_compilation: true,
+                ..default()
+            }),
+        PatinaPlugin,
+    ));
+    // The renderer is created asynchronously; the app can only be finished once it exists.
+    while app.plugins_state() == PluginsState::Adding {
+        bevy::tasks::tick_global_task_pools_on_main_thread();
+    }
+    app.finish();
+    app.cleanup();
+
+    let world = app.world_mut();
+    let tarnish = copper_under(
+        &[Mineral::Cuprite, Mineral::Brochantite],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let mut packed = MaterialBuffers::new();
+    let id = packed.push(&tarnish).unwrap();
+    let buffers = PatinaBuffers::upload(&packed, &mut world.resource_mut::<Assets<ShaderBuffer>>());
+    let mut images = world.resource_mut::<Assets<Image>>();
+    let thickness = images.add(patina_bevy::uniform_thickness(&THICKNESS));
+    let mut target = Image::new_target_texture(SIZE, SIZE, TextureFormat::Rgba32Float, None);
+    target.texture_descriptor.usage |= TextureUsages::COPY_SRC;
+    target.asset_usage = RenderAssetUsages::RENDER_WORLD;
+    let target = images.add(target);
+    let material = world
+        .resource_mut::<Assets<PatinaMaterial>>()
+        .add(buffers.material(id, thickness));
+    let sphere = world
+        .resource_mut::<Assets<Mesh>>()
+        .add(Sphere::new(1.0).mesh().ico(7).unwrap());
+
+    world.spawn((Mesh3d(sphere), MeshMaterial3d(material)));
+    world.spawn((
+        DirectionalLight {
+            illuminance: ILLUMINANCE,
+            shadow_maps_enabled: false,
+            ..default()
+        },
+        Transform::from_translation(to_light()).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
+    world.spawn((
+        Camera3d::default(),
+        Camera {
+            // Alpha 0 marks the background.
+            clear_color: ClearColorConfig::Custom(Color::NONE),
+            ..default()
+        },
+        RenderTarget::Image(target.clone().into()),
+        Projection::Orthographic(OrthographicProjection {
+            scaling_mode: ScalingMode::Fixed {
+                width: 2.0 * HALF_VIEW,
+                height: 2.0 * HALF_VIEW,
+            },
+            ..OrthographicProjection::default_3d()
+        }),
+        Transform::from_xyz(0.0, 0.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
+        Msaa::Off,
+        Tonemapping::None,
+        DebandDither::Disabled,
+        Exposure { ev100: EV100 },
+    ));
+
+    // The target is read back every frame. The first frames can be empty (the pipeline, bind
+    // groups and meshes become ready over a few frames); the render is done when two
+    // consecutive readbacks agree and show the sphere.
+    let frames: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let sink = frames.clone();
+    world
+        .spawn(Readback::texture(target))
+        .observe(move |ev: On<ReadbackComplete>| {
+            sink.lock().unwrap().push(ev.data.clone());
+        });
+
+    for _ in 0..MAX_FRAMES {
+        app.update();
+        let frames = frames.lock().unwrap();
+        if let [.., a, b] = &frames[..] {
+            let covered = texels(b).iter().any(|t| t[3] > 0.0);
+            if covered && a == b {
+                return texels(b);
+            }
+        }
+    }
+    panic!("no stable render of the sphere after {MAX_FRAMES} frames");
+}
+
+fn texels(bytes: &[u8]) -> Vec<[f32; 4]> {
+    assert_eq!(bytes.len(), (SIZE * SIZE * 16) as usize, "readback size");
+    bytes
+        .chunks_exact(16)
+        .map(|t| core::array::from_fn(|c| f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap())))
+        .collect()
+}
+
+/// World x and y of pixel `(x, y)`'s centre (row 0 at the top).
+fn pixel_centre(x: u32, y: u32) -> (f32, f32) {
+    let px = ((x as f32 + 0.5) / SIZE as f32 * 2.0 - 1.0) * HALF_VIEW;
+    let py = (1.0 - (y as f32 + 0.5) / SIZE as f32 * 2.0) * HALF_VIEW;
+    (px, py)
+}
+
+/// Distance of pixel `(x, y)`'s centre from the sphere's centre, across the view.
+fn centre_distance(x: u32, y: u32) -> f32 {
+    let (px, py) = pixel_centre(x, y);
+    px.hypot(py)
+}
+
+/// The unit normal of the sphere under pixel `(x, y)`'s centre, if the centre is on it.
+fn sphere_normal(x: u32, y: u32) -> Option<Vec3> {
+    let (px, py) = pixel_centre(x, y);
+    let z2 = 1.0 - px * px - py * py;
+    (z2 > 0.0).then(|| Vec3::new(px, py, z2.sqrt()))
+}
+
+/// `w` in an orthonormal frame around `n` (+z the normal). Any frame will do: the BSDF is
+/// isotropic.
+fn local(n: Vec3, w: Vec3) -> CoreVec3 {
+    let t = n.any_orthonormal_vector();
+    let b = n.cross(t);
+    CoreVec3::new(w.dot(t), w.dot(b), w.dot(n))
+}
+
+#[test]
+fn bevy_sphere_matches_patina_core() {
+    if !vulkan_available("bevy_sphere_matches_patina_core") {
+        return;
+    }
+    let image = render();
+
+    let tarnish = copper_under(
+        &[Mineral::Cuprite, Mineral::Brochantite],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let bsdf = tarnish.at(&THICKNESS);
+    let e = ILLUMINANCE * Exposure { ev100: EV100 }.exposure();
+    let view = Vec3::Z;
+    let l = to_light();
+
+    // Expected radiance per pixel on the sphere; None off it.
+    let expected: Vec<Option<[f32; 3]>> = (0..SIZE * SIZE)
+        .map(|i| {
+            let n = sphere_normal(i % SIZE, i / SIZE)?;
+            let (wo, wi) = (local(n, view), local(n, l));
+            let f = if wi.z > 0.0 { bsdf.eval(wo, wi) * wi.z * e } else { CoreVec3::ZERO };
+            Some(f.to_array())
+        })
+        .collect();
+    let peak = expected
+        .iter()
+        .flatten()
+        .flatten()
+        .fold(0.0f32, |m, v| m.max(*v));
+    assert!(peak > 0.0, "the expected image is black");
+    let floor = 1e-3 * peak;
+
+    let (mut compared, mut sum) = (0usize, 0.0f64);
+    let mut worst = (0.0f32, (0u32, 0u32), [0.0f32; 3], [0.0f32; 3]);
+    let pixel = 2.0 * HALF_VIEW / SIZE as f32;
+    for (i, (got, want)) in image.iter().zip(&expected).enumerate() {
+        let (x, y) = (i as u32 % SIZE, i as u32 / SIZE);
+        let Some(want) = want else {
+            // Off the sphere: background, but for the pixel ring a facet edge may still cover.
+            let r = centre_distance(x, y);
+            assert!(
+                r < 1.0 + 2.0 * pixel || got[3] == 0.0,
+                "pixel ({x}, {y}), {r:.3} from the centre, is drawn: {got:?}"
+            );
+            continue;
+        };
+        if sphere_normal(x, y).unwrap().z < MIN_COS_VIEW {
+            continue;
+        }
+        assert_eq!(got[3], 1.0, "pixel ({x}, {y}) on the sphere is not drawn");
+        for c in 0..3 {
+            let rel = (got[c] - want[c]).abs() / want[c].max(floor);
+            sum += f64::from(rel);
+            if rel > worst.0 {
+                worst = (rel, (x, y), [got[0], got[1], got[2]], *want);
+            }
+        }
+        compared += 1;
+    }
+    let mean = sum / (3 * compared) as f64;
+    let (rel, (x, y), got, want) = worst;
+    println!(
+        "{compared} pixels compared (n·v ≥ {MIN_COS_VIEW}), peak {peak:.4}: mean relative \
+         difference {mean:.2e}, worst {rel:.2e} at ({x}, {y}): Bevy {got:?}, patina-core {want:?}"
+    );
+    // A sanity check of the comparison itself: most of the disc is compared.
+    let disc = std::f32::consts::PI * (1.0 - MIN_COS_VIEW * MIN_COS_VIEW)
+        * (SIZE as f32 / (2.0 * HALF_VIEW)).powi(2);
+    assert!(compared as f32 > 0.95 * disc, "only {compared} of about {disc:.0} pixels compared");
+    assert!(
+        rel <= REL,
+        "Bevy's render differs from patina-core by {rel:.2e} (relative) at pixel ({x}, {y}): \
+         Bevy {got:?}, patina-core {want:?}; mean {mean:.2e} over {compared} pixels"
+    );
+}
