@@ -9,13 +9,17 @@
 //! illuminance times the camera's exposure, the scale Bevy's own PBR shader applies.
 //!
 //! Tolerance. patina-wgsl equals patina-core to 1e-4 on the same inputs; what differs here are
-//! the inputs. The GPU shades the tessellated sphere (an icosphere, 7 subdivisions, edges of
-//! 0.5°) with interpolated vertex normals at the rasterised point, the CPU the exact sphere at
-//! the pixel centre: the normals differ by about 1e-4 rad, which moves the sharpest lobe here
-//! (copper's GGX, α = 0.15) by well under 0.5%. Pixels within the outer 1 - n·v < 0.8 ring are
-//! left out (n·v < 0.2), where the facets' silhouette and the grazing view make the comparison
-//! about geometry rather than shading; where the expected value is below 1e-3 of the image's
-//! peak (the terminator), the difference is taken relative to that floor.
+//! the inputs. The GPU shades a tessellated sphere (Bevy's icosphere at its finest, 79
+//! subdivisions: edges of 0.8°) with interpolated vertex normals at the rasterised point, the
+//! CPU the exact sphere at the pixel centre; the two normals differ by a few 1e-5 rad. That
+//! moves the sharpest lobe here (copper's GGX, α = 0.15) by far less than 1%, but a value
+//! proportional to n·l changes by (normal error) / (n·l) relative, which is unbounded at the
+//! terminator. So pixels within n·l < 0.02 of the terminator (1.1°) are not compared, nor those
+//! in the outer ring n·v < 0.2, where the facets' silhouette and the grazing view make the
+//! comparison one of geometry rather than shading. (With 7 subdivisions, edges of 8°, the
+//! interpolated normals are off by about 3e-3 rad and the mean difference is 1%: the test is
+//! that sensitive to the normal.) The rest of the sphere is checked too: every
+//! pixel is drawn, and beyond the terminator black (no ambient light reaches it).
 //!
 //! Without a Vulkan adapter the test is skipped with a notice, unless `PATINA_REQUIRE_GPU=1`
 //! (as CI sets), which makes it fail.
@@ -50,8 +54,10 @@ const THICKNESS: [f32; 2] = [0.8, 12.0];
 /// of order 1.
 const ILLUMINANCE: f32 = 3.0;
 const EV100: f32 = 0.0;
-/// Pixels with n·v below this are not compared (see the module docs).
+/// Pixels with n·v below this are not compared, nor those within this of the terminator in
+/// n·l (see the module docs).
 const MIN_COS_VIEW: f32 = 0.2;
+const MIN_COS_LIGHT: f32 = 0.02;
 const REL: f32 = 0.01;
 /// Frames to wait for the render before giving up.
 const MAX_FRAMES: usize = 200;
@@ -139,7 +145,7 @@ fn render() -> Vec<[f32; 4]> {
         .add(buffers.material(id, thickness));
     let sphere = world
         .resource_mut::<Assets<Mesh>>()
-        .add(Sphere::new(1.0).mesh().ico(7).unwrap());
+        .add(Sphere::new(1.0).mesh().ico(79).unwrap());
 
     world.spawn((Mesh3d(sphere), MeshMaterial3d(material)));
     world.spawn((
@@ -246,33 +252,15 @@ fn bevy_sphere_matches_patina_core() {
     .unwrap();
     let bsdf = tarnish.at(&THICKNESS);
     let e = ILLUMINANCE * Exposure { ev100: EV100 }.exposure();
-    let view = Vec3::Z;
     let l = to_light();
 
-    // Expected radiance per pixel on the sphere; None off it.
-    let expected: Vec<Option<[f32; 3]>> = (0..SIZE * SIZE)
-        .map(|i| {
-            let n = sphere_normal(i % SIZE, i / SIZE)?;
-            let (wo, wi) = (local(n, view), local(n, l));
-            let f = if wi.z > 0.0 { bsdf.eval(wo, wi) * wi.z * e } else { CoreVec3::ZERO };
-            Some(f.to_array())
-        })
-        .collect();
-    let peak = expected
-        .iter()
-        .flatten()
-        .flatten()
-        .fold(0.0f32, |m, v| m.max(*v));
-    assert!(peak > 0.0, "the expected image is black");
-    let floor = 1e-3 * peak;
-
-    let (mut compared, mut sum) = (0usize, 0.0f64);
+    let (mut compared, mut dark, mut sum) = (0usize, 0usize, 0.0f64);
     let mut worst = (0.0f32, (0u32, 0u32), [0.0f32; 3], [0.0f32; 3]);
     let pixel = 2.0 * HALF_VIEW / SIZE as f32;
-    for (i, (got, want)) in image.iter().zip(&expected).enumerate() {
+    for (i, got) in image.iter().enumerate() {
         let (x, y) = (i as u32 % SIZE, i as u32 / SIZE);
-        let Some(want) = want else {
-            // Off the sphere: background, but for the pixel ring a facet edge may still cover.
+        let Some(n) = sphere_normal(x, y) else {
+            // Off the sphere: background, but for the pixel ring where a facet may still cover.
             let r = centre_distance(x, y);
             assert!(
                 r < 1.0 + 2.0 * pixel || got[3] == 0.0,
@@ -280,15 +268,26 @@ fn bevy_sphere_matches_patina_core() {
             );
             continue;
         };
-        if sphere_normal(x, y).unwrap().z < MIN_COS_VIEW {
+        if n.z < MIN_COS_VIEW {
             continue;
         }
         assert_eq!(got[3], 1.0, "pixel ({x}, {y}) on the sphere is not drawn");
+        let cos_light = n.dot(l);
+        if cos_light < -MIN_COS_LIGHT {
+            // The far side of the terminator: no light reaches it (no ambient, no IBL).
+            assert_eq!(&got[..3], &[0.0; 3], "pixel ({x}, {y}) faces away from the light");
+            dark += 1;
+            continue;
+        }
+        if cos_light < MIN_COS_LIGHT {
+            continue;
+        }
+        let want = (bsdf.eval(local(n, Vec3::Z), local(n, l)) * cos_light * e).to_array();
         for c in 0..3 {
-            let rel = (got[c] - want[c]).abs() / want[c].max(floor);
+            let rel = (got[c] - want[c]).abs() / want[c];
             sum += f64::from(rel);
             if rel > worst.0 {
-                worst = (rel, (x, y), [got[0], got[1], got[2]], *want);
+                worst = (rel, (x, y), [got[0], got[1], got[2]], want);
             }
         }
         compared += 1;
@@ -296,13 +295,16 @@ fn bevy_sphere_matches_patina_core() {
     let mean = sum / (3 * compared) as f64;
     let (rel, (x, y), got, want) = worst;
     println!(
-        "{compared} pixels compared (n·v ≥ {MIN_COS_VIEW}), peak {peak:.4}: mean relative \
-         difference {mean:.2e}, worst {rel:.2e} at ({x}, {y}): Bevy {got:?}, patina-core {want:?}"
+        "{compared} lit pixels compared (n·v ≥ {MIN_COS_VIEW}, n·l ≥ {MIN_COS_LIGHT}), {dark} \
+         unlit ones black: mean relative difference {mean:.2e}, worst {rel:.2e} at ({x}, {y}): \
+         Bevy {got:?}, patina-core {want:?}"
     );
-    // A sanity check of the comparison itself: most of the disc is compared.
-    let disc = std::f32::consts::PI * (1.0 - MIN_COS_VIEW * MIN_COS_VIEW)
-        * (SIZE as f32 / (2.0 * HALF_VIEW)).powi(2);
-    assert!(compared as f32 > 0.95 * disc, "only {compared} of about {disc:.0} pixels compared");
+    // The comparison itself: the lit part of the disc is a good third of the image's sphere.
+    let disc = std::f32::consts::PI / (pixel * pixel);
+    assert!(
+        compared as f32 > 0.3 * disc && dark as f32 > 0.1 * disc,
+        "only {compared} lit and {dark} unlit pixels compared, of a disc of {disc:.0}"
+    );
     assert!(
         rel <= REL,
         "Bevy's render differs from patina-core by {rel:.2e} (relative) at pixel ({x}, {y}): \
