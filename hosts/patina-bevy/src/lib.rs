@@ -231,5 +231,9 @@ pub fn thickness_image(width: u32, height: u32, texels: &[[f32; 4]]) -> Image {
 /// A 1 × 1 thickness map: the same thicknesses (µm, bottom first) everywhere.
 #[must_use]
 pub fn uniform_thickness(thickness_bottom_first: &[f32]) -> Image {
-    thickness_image(1, 1, &[patina_wgsl::thickness_texel(thickness_bottom_first)])
+    thickness_image(
+        1,
+        1,
+        &[patina_wgsl::thickness_texel(thickness_bottom_first)],
+    )
 }

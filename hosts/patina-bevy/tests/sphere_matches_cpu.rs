@@ -76,8 +76,7 @@ fn vulkan_available(what: &str) -> bool {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
     desc.backends = wgpu::Backends::VULKAN;
     let instance = wgpu::Instance::new(desc);
-    match bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
-    {
+    match bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default())) {
         Ok(_) => true,
         Err(e) if require => panic!(
             "{what}: no Vulkan adapter ({e}) and PATINA_REQUIRE_GPU=1; install Mesa's lavapipe \
@@ -206,7 +205,9 @@ fn texels(bytes: &[u8]) -> Vec<[f32; 4]> {
     assert_eq!(bytes.len(), (SIZE * SIZE * 16) as usize, "readback size");
     bytes
         .chunks_exact(16)
-        .map(|t| core::array::from_fn(|c| f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap())))
+        .map(|t| {
+            core::array::from_fn(|c| f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap()))
+        })
         .collect()
 }
 
@@ -275,7 +276,11 @@ fn bevy_sphere_matches_patina_core() {
         let cos_light = n.dot(l);
         if cos_light < -MIN_COS_LIGHT {
             // The far side of the terminator: no light reaches it (no ambient, no IBL).
-            assert_eq!(&got[..3], &[0.0; 3], "pixel ({x}, {y}) faces away from the light");
+            assert_eq!(
+                &got[..3],
+                &[0.0; 3],
+                "pixel ({x}, {y}) faces away from the light"
+            );
             dark += 1;
             continue;
         }
