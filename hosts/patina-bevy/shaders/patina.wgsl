@@ -12,6 +12,10 @@
 #import bevy_pbr::mesh_view_bindings::{view, lights, clustered_lights}
 #import bevy_pbr::mesh_view_types::POINT_LIGHT_FLAGS_SPOT_LIGHT_Y_NEGATIVE
 #import bevy_pbr::clustered_forward::{view_fragment_cluster_index, unpack_clusterable_object_index_ranges, get_clusterable_object_id}
+#ifdef TONEMAP_IN_SHADER
+#import bevy_core_pipeline::tonemapping::{tone_mapping, screen_space_dither}
+#import bevy_render::maths::powsafe
+#endif
 
 // The bindings of PatinaMaterial's AsBindGroup derive (src/lib.rs).
 @group(#{MATERIAL_BIND_GROUP}) @binding(0) var<uniform> patina_material_index: u32;
@@ -136,5 +140,16 @@ fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
         radiance += patina_bevy_reflect(bsdf, frame, wo, l) * e;
     }
 
-    return vec4<f32>(view.exposure * radiance, 1.0);
+    var color = vec4<f32>(view.exposure * radiance, 1.0);
+#ifdef TONEMAP_IN_SHADER
+    // A camera without Hdr has no tonemapping pass: Bevy leaves tonemapping (and dithering) to
+    // the materials, as its own PBR shader does here.
+    color = tone_mapping(color, view.color_grading);
+#ifdef DEBAND_DITHER
+    // Dither in display space (about gamma 2.2), then back to linear for the sRGB target.
+    let display = powsafe(color.rgb, 1.0 / 2.2) + screen_space_dither(in.position.xy);
+    color = vec4<f32>(powsafe(display, 2.2), color.a);
+#endif
+#endif
+    return color;
 }

@@ -63,6 +63,9 @@
 //!   Bevy's prefiltered environment maps would be an approximation (the maps are filtered for
 //!   GGX lobes, Patina's BSDF is a sum of lobes and a Kubelka-Munk diffuse part); it is not
 //!   attempted here.
+//! * Tonemapping: with an `Hdr` camera Bevy's tonemapping pass applies as for any material;
+//!   without one the shader tonemaps (and dithers) itself, through `bevy_core_pipeline`'s
+//!   `tone_mapping`, as Bevy's own PBR shader does.
 //! * The frame: from the interpolated normal alone. Patina's lobes are isotropic, so the frame's
 //!   rotation about the normal (and the mesh's tangents) cannot matter.
 //!
