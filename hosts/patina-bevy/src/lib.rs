@@ -59,10 +59,10 @@
 //!   spherical area light) is ignored: every light is a point or a direction.
 //! * Not yet: shadows (shadow maps are not sampled, so a Patina surface is lit through
 //!   occluders; it still casts shadows onto other materials), ambient light, environment maps
-//!   and light probes, rect lights, screen-space effects (SSAO, SSR), fog, and transmission. Image-based light through
-//!   Bevy's prefiltered environment maps would be an approximation (the maps are filtered for
-//!   GGX lobes, Patina's BSDF is a sum of lobes and a Kubelka-Munk diffuse part); it is not
-//!   attempted here.
+//!   and light probes, rect lights, screen-space effects (SSAO, SSR), fog, and transmission.
+//!   Image-based light through Bevy's prefiltered environment maps would be an approximation
+//!   (the maps are filtered for GGX lobes, Patina's BSDF is a sum of lobes and a
+//!   Kubelka-Munk diffuse part); it is not attempted here.
 //! * Tonemapping: with an `Hdr` camera Bevy's tonemapping pass applies as for any material;
 //!   without one the shader tonemaps (and dithers) itself, through `bevy_core_pipeline`'s
 //!   `tone_mapping`, as Bevy's own PBR shader does.
