@@ -68,6 +68,39 @@ fn to_light() -> Vec3 {
     Vec3::new(0.45, 0.5, 0.75).normalize()
 }
 
+/// The scene's one light.
+#[derive(Clone, Copy)]
+enum Light {
+    /// A directional light along [`to_light`], of [`ILLUMINANCE`] lux.
+    Directional,
+    /// A point light at [`POINT_AT`] of [`POINT_LUMENS`], its range far beyond the sphere.
+    Point,
+}
+
+/// The point light: position, power (lm) and range (m). Close enough that direction and
+/// distance vary over the sphere; Bevy's range window, `(1 - (d/range)⁴)²`, is 1 - 2e-6 here.
+const POINT_AT: Vec3 = Vec3::new(1.2, 1.4, 2.0);
+const POINT_LUMENS: f32 = 60.0;
+const POINT_RANGE: f32 = 100.0;
+
+impl Light {
+    /// Unit direction toward the light from `p`, and the irradiance there on a surface facing
+    /// it, per unit exposure: the illuminance, or Bevy's convention for a point light (the
+    /// power over 4π steradians, inverse square, windowed at the range).
+    fn at(self, p: Vec3) -> (Vec3, f32) {
+        match self {
+            Light::Directional => (to_light(), ILLUMINANCE),
+            Light::Point => {
+                let d = POINT_AT - p;
+                let d2 = d.length_squared();
+                let window = (1.0 - (d2 / (POINT_RANGE * POINT_RANGE)).powi(2)).clamp(0.0, 1.0);
+                let intensity = POINT_LUMENS / (4.0 * std::f32::consts::PI);
+                (d.normalize(), intensity * window * window / d2)
+            }
+        }
+    }
+}
+
 /// True when a Vulkan adapter exists; otherwise a notice (or, with `PATINA_REQUIRE_GPU=1`, a
 /// panic). Bevy's renderer would panic on its own without one; asking wgpu first lets the test
 /// skip on a machine without Vulkan.
@@ -96,7 +129,10 @@ fn vulkan_available(what: &str) -> bool {
 }
 
 /// Renders the scene and returns the image, `SIZE × SIZE` RGBA f32 texels, rows top first.
-fn render() -> Vec<[f32; 4]> {
+fn render(light: Light) -> Vec<[f32; 4]> {
+    // One Bevy app (and one renderer on the device) at a time: the tests run in parallel.
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut app = App::new();
     app.add_plugins((
         DefaultPlugins
@@ -147,14 +183,26 @@ fn render() -> Vec<[f32; 4]> {
         .add(Sphere::new(1.0).mesh().ico(79).unwrap());
 
     world.spawn((Mesh3d(sphere), MeshMaterial3d(material)));
-    world.spawn((
-        DirectionalLight {
-            illuminance: ILLUMINANCE,
-            shadow_maps_enabled: false,
-            ..default()
-        },
-        Transform::from_translation(to_light()).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
+    match light {
+        Light::Directional => world.spawn((
+            DirectionalLight {
+                illuminance: ILLUMINANCE,
+                shadow_maps_enabled: false,
+                ..default()
+            },
+            Transform::from_translation(to_light()).looking_at(Vec3::ZERO, Vec3::Y),
+        )),
+        Light::Point => world.spawn((
+            PointLight {
+                intensity: POINT_LUMENS,
+                range: POINT_RANGE,
+                radius: 0.0,
+                shadow_maps_enabled: false,
+                ..default()
+            },
+            Transform::from_translation(POINT_AT),
+        )),
+    };
     world.spawn((
         Camera3d::default(),
         Camera {
@@ -240,11 +288,20 @@ fn local(n: Vec3, w: Vec3) -> CoreVec3 {
 }
 
 #[test]
-fn bevy_sphere_matches_patina_core() {
-    if !vulkan_available("bevy_sphere_matches_patina_core") {
+fn directional_light_matches_patina_core() {
+    compare("directional_light_matches_patina_core", Light::Directional);
+}
+
+#[test]
+fn point_light_matches_patina_core() {
+    compare("point_light_matches_patina_core", Light::Point);
+}
+
+fn compare(what: &str, light: Light) {
+    if !vulkan_available(what) {
         return;
     }
-    let image = render();
+    let image = render(light);
 
     let tarnish = copper_under(
         &[Mineral::Cuprite, Mineral::Brochantite],
@@ -252,8 +309,7 @@ fn bevy_sphere_matches_patina_core() {
     )
     .unwrap();
     let bsdf = tarnish.at(&THICKNESS);
-    let e = ILLUMINANCE * Exposure { ev100: EV100 }.exposure();
-    let l = to_light();
+    let exposure = Exposure { ev100: EV100 }.exposure();
 
     let (mut compared, mut dark, mut sum) = (0usize, 0usize, 0.0f64);
     let mut worst = (0.0f32, (0u32, 0u32), [0.0f32; 3], [0.0f32; 3]);
@@ -273,6 +329,8 @@ fn bevy_sphere_matches_patina_core() {
             continue;
         }
         assert_eq!(got[3], 1.0, "pixel ({x}, {y}) on the sphere is not drawn");
+        // On the unit sphere the point is its normal.
+        let (l, irradiance) = light.at(n);
         let cos_light = n.dot(l);
         if cos_light < -MIN_COS_LIGHT {
             // The far side of the terminator: no light reaches it (no ambient, no IBL).
@@ -287,6 +345,7 @@ fn bevy_sphere_matches_patina_core() {
         if cos_light < MIN_COS_LIGHT {
             continue;
         }
+        let e = irradiance * exposure;
         let want = (bsdf.eval(local(n, Vec3::Z), local(n, l)) * cos_light * e).to_array();
         for c in 0..3 {
             let rel = (got[c] - want[c]).abs() / want[c];
@@ -300,7 +359,7 @@ fn bevy_sphere_matches_patina_core() {
     let mean = sum / (3 * compared) as f64;
     let (rel, (x, y), got, want) = worst;
     println!(
-        "{compared} lit pixels compared (n·v ≥ {MIN_COS_VIEW}, n·l ≥ {MIN_COS_LIGHT}), {dark} \
+        "{what}: {compared} lit pixels compared (n·v ≥ {MIN_COS_VIEW}, n·l ≥ {MIN_COS_LIGHT}), {dark} \
          unlit ones black: mean relative difference {mean:.2e}, worst {rel:.2e} at ({x}, {y}): \
          Bevy {got:?}, patina-core {want:?}"
     );
