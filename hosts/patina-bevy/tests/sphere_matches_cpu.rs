@@ -1,0 +1,377 @@
+//! A headless Bevy render of a Patina sphere against patina-core, pixel by pixel.
+//!
+//! The scene: a unit sphere of copper under 0.8 µm of cuprite and 12 µm of brochantite (the
+//! Physical coupling), seen by an orthographic camera, lit by one directional light; no shadows,
+//! no ambient light, no tonemapping, no dithering, no MSAA, rendered to an `Rgba32Float` image
+//! (Bevy renders straight into the target's format when the camera is not HDR, so nothing is
+//! quantised). Each pixel of the render must equal `f(wo, wi) · cos θi · E` as patina-core
+//! evaluates it at the pixel's analytic sphere normal, within 1% (relative). `E` is the light's
+//! illuminance times the camera's exposure, the scale Bevy's own PBR shader applies.
+//!
+//! Tolerance. patina-wgsl equals patina-core to 1e-4 on the same inputs; what differs here are
+//! the inputs. The GPU shades a tessellated sphere (Bevy's icosphere at its finest, 79
+//! subdivisions: edges of 0.8°) with interpolated vertex normals at the rasterised point, the
+//! CPU the exact sphere at the pixel centre; the two normals differ by a few 1e-5 rad. That
+//! moves the sharpest lobe here (copper's GGX, α = 0.15) by far less than 1%, but a value
+//! proportional to n·l changes by (normal error) / (n·l) relative, which is unbounded at the
+//! terminator. So pixels within n·l < 0.02 of the terminator (1.1°) are not compared, nor those
+//! in the outer ring n·v < 0.2, where the facets' silhouette and the grazing view make the
+//! comparison one of geometry rather than shading. (With 7 subdivisions, edges of 8°, the
+//! interpolated normals are off by about 3e-3 rad and the mean difference is 1%: the test is
+//! that sensitive to the normal.) The rest of the sphere is checked too: every
+//! pixel is drawn, and beyond the terminator black (no ambient light reaches it).
+//!
+//! Without a Vulkan adapter the test is skipped with a notice, unless `PATINA_REQUIRE_GPU=1`
+//! (as CI sets), which makes it fail.
+
+use std::sync::{Arc, Mutex};
+
+use bevy::app::PluginsState;
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::{Exposure, RenderTarget, ScalingMode};
+use bevy::core_pipeline::tonemapping::{DebandDither, Tonemapping};
+use bevy::prelude::*;
+use bevy::render::gpu_readback::{Readback, ReadbackComplete};
+use bevy::render::render_resource::{TextureFormat, TextureUsages};
+use bevy::render::settings::{Backends, WgpuSettings};
+use bevy::render::storage::ShaderBuffer;
+use bevy::render::RenderPlugin;
+use bevy::window::ExitCondition;
+use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
+use patina_core::bsdf::SpecularCoupling;
+use patina_core::glam::Vec3 as CoreVec3;
+use patina_core::materials::{copper_under, Mineral};
+use patina_wgsl::MaterialBuffers;
+
+/// Image side in pixels: a multiple of 16, so a row of `Rgba32Float` texels (16 bytes each) is
+/// a multiple of the 256-byte row alignment of texture readback and needs no unpadding.
+const SIZE: u32 = 128;
+/// Half the orthographic view's side, in world units; the sphere's radius is 1.
+const HALF_VIEW: f32 = 1.1;
+/// Thickness in µm, bottom first: cuprite on the copper, brochantite over it.
+const THICKNESS: [f32; 2] = [0.8, 12.0];
+/// The light's illuminance (lux) and the camera's EV100: exposure 1 / 1.2, so the values are
+/// of order 1.
+const ILLUMINANCE: f32 = 3.0;
+const EV100: f32 = 0.0;
+/// Pixels with n·v below this are not compared, nor those within this of the terminator in
+/// n·l (see the module docs).
+const MIN_COS_VIEW: f32 = 0.2;
+const MIN_COS_LIGHT: f32 = 0.02;
+const REL: f32 = 0.01;
+/// Frames to wait for the render before giving up.
+const MAX_FRAMES: usize = 200;
+
+/// Direction toward the light (world; the camera looks down -z from +z): off the view axis, so
+/// the highlight, the body colour and the terminator are all on the visible disc.
+fn to_light() -> Vec3 {
+    Vec3::new(0.45, 0.5, 0.75).normalize()
+}
+
+/// The scene's one light.
+#[derive(Clone, Copy)]
+enum Light {
+    /// A directional light along [`to_light`], of [`ILLUMINANCE`] lux.
+    Directional,
+    /// A point light at [`POINT_AT`] of [`POINT_LUMENS`], its range far beyond the sphere.
+    Point,
+}
+
+/// The point light: position, power (lm) and range (m). Close enough that direction and
+/// distance vary over the sphere; Bevy's range window, `(1 - (d/range)⁴)²`, is 1 - 2e-6 here.
+const POINT_AT: Vec3 = Vec3::new(1.2, 1.4, 2.0);
+const POINT_LUMENS: f32 = 60.0;
+const POINT_RANGE: f32 = 100.0;
+
+impl Light {
+    /// Unit direction toward the light from `p`, and the irradiance there on a surface facing
+    /// it, per unit exposure: the illuminance, or Bevy's convention for a point light (the
+    /// power over 4π steradians, inverse square, windowed at the range).
+    fn at(self, p: Vec3) -> (Vec3, f32) {
+        match self {
+            Light::Directional => (to_light(), ILLUMINANCE),
+            Light::Point => {
+                let d = POINT_AT - p;
+                let d2 = d.length_squared();
+                let window = (1.0 - (d2 / (POINT_RANGE * POINT_RANGE)).powi(2)).clamp(0.0, 1.0);
+                let intensity = POINT_LUMENS / (4.0 * std::f32::consts::PI);
+                (d.normalize(), intensity * window * window / d2)
+            }
+        }
+    }
+}
+
+/// True when a Vulkan adapter exists; otherwise a notice (or, with `PATINA_REQUIRE_GPU=1`, a
+/// panic). Bevy's renderer would panic on its own without one; asking wgpu first lets the test
+/// skip on a machine without Vulkan.
+fn vulkan_available(what: &str) -> bool {
+    let require = std::env::var("PATINA_REQUIRE_GPU").is_ok_and(|v| v == "1");
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    desc.backends = wgpu::Backends::VULKAN;
+    let instance = wgpu::Instance::new(desc);
+    match bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default())) {
+        Ok(_) => true,
+        Err(e) if require => panic!(
+            "{what}: no Vulkan adapter ({e}) and PATINA_REQUIRE_GPU=1; install Mesa's lavapipe \
+             (apt-get install mesa-vulkan-drivers libvulkan1)"
+        ),
+        Err(e) => {
+            // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "NOTICE {what}: skipped, no Vulkan adapter ({e}); set PATINA_REQUIRE_GPU=1 to \
+                 make this an error"
+            );
+            false
+        }
+    }
+}
+
+/// Renders the scene and returns the image, `SIZE × SIZE` RGBA f32 texels, rows top first.
+fn render(light: Light) -> Vec<[f32; 4]> {
+    // One Bevy app (and one renderer on the device) at a time: the tests run in parallel.
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut app = App::new();
+    app.add_plugins((
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: ExitCondition::DontExit,
+                close_when_requested: false,
+                ..default()
+            })
+            .set(RenderPlugin {
+                render_creation: WgpuSettings {
+                    backends: Some(Backends::VULKAN),
+                    ..default()
+                }
+                .into(),
+                synchronous_pipeline_compilation: true,
+                ..default()
+            }),
+        PatinaPlugin,
+    ));
+    // The renderer is created asynchronously; the app can only be finished once it exists.
+    while app.plugins_state() == PluginsState::Adding {
+        bevy::tasks::tick_global_task_pools_on_main_thread();
+    }
+    app.finish();
+    app.cleanup();
+
+    let world = app.world_mut();
+    let tarnish = copper_under(
+        &[Mineral::Cuprite, Mineral::Brochantite],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let mut packed = MaterialBuffers::new();
+    let id = packed.push(&tarnish).unwrap();
+    let buffers = PatinaBuffers::upload(&packed, &mut world.resource_mut::<Assets<ShaderBuffer>>());
+    let mut images = world.resource_mut::<Assets<Image>>();
+    let thickness = images.add(patina_bevy::uniform_thickness(&THICKNESS));
+    let mut target = Image::new_target_texture(SIZE, SIZE, TextureFormat::Rgba32Float, None);
+    target.texture_descriptor.usage |= TextureUsages::COPY_SRC;
+    target.asset_usage = RenderAssetUsages::RENDER_WORLD;
+    let target = images.add(target);
+    let material = world
+        .resource_mut::<Assets<PatinaMaterial>>()
+        .add(buffers.material(id, thickness));
+    let sphere = world
+        .resource_mut::<Assets<Mesh>>()
+        .add(Sphere::new(1.0).mesh().ico(79).unwrap());
+
+    world.spawn((Mesh3d(sphere), MeshMaterial3d(material)));
+    match light {
+        Light::Directional => world.spawn((
+            DirectionalLight {
+                illuminance: ILLUMINANCE,
+                shadow_maps_enabled: false,
+                ..default()
+            },
+            Transform::from_translation(to_light()).looking_at(Vec3::ZERO, Vec3::Y),
+        )),
+        Light::Point => world.spawn((
+            PointLight {
+                intensity: POINT_LUMENS,
+                range: POINT_RANGE,
+                radius: 0.0,
+                shadow_maps_enabled: false,
+                ..default()
+            },
+            Transform::from_translation(POINT_AT),
+        )),
+    };
+    world.spawn((
+        Camera3d::default(),
+        Camera {
+            // Alpha 0 marks the background.
+            clear_color: ClearColorConfig::Custom(Color::NONE),
+            ..default()
+        },
+        RenderTarget::Image(target.clone().into()),
+        Projection::Orthographic(OrthographicProjection {
+            scaling_mode: ScalingMode::Fixed {
+                width: 2.0 * HALF_VIEW,
+                height: 2.0 * HALF_VIEW,
+            },
+            ..OrthographicProjection::default_3d()
+        }),
+        Transform::from_xyz(0.0, 0.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
+        Msaa::Off,
+        Tonemapping::None,
+        DebandDither::Disabled,
+        Exposure { ev100: EV100 },
+    ));
+
+    // The target is read back every frame. The first frames can be empty (the pipeline, bind
+    // groups and meshes become ready over a few frames); the render is done when two
+    // consecutive readbacks agree and show the sphere.
+    let frames: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let sink = frames.clone();
+    world
+        .spawn(Readback::texture(target))
+        .observe(move |ev: On<ReadbackComplete>| {
+            sink.lock().unwrap().push(ev.data.clone());
+        });
+
+    for _ in 0..MAX_FRAMES {
+        app.update();
+        let frames = frames.lock().unwrap();
+        if let [.., a, b] = &frames[..] {
+            let covered = texels(b).iter().any(|t| t[3] > 0.0);
+            if covered && a == b {
+                return texels(b);
+            }
+        }
+    }
+    panic!("no stable render of the sphere after {MAX_FRAMES} frames");
+}
+
+fn texels(bytes: &[u8]) -> Vec<[f32; 4]> {
+    assert_eq!(bytes.len(), (SIZE * SIZE * 16) as usize, "readback size");
+    bytes
+        .chunks_exact(16)
+        .map(|t| {
+            core::array::from_fn(|c| f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap()))
+        })
+        .collect()
+}
+
+/// World x and y of pixel `(x, y)`'s centre (row 0 at the top).
+fn pixel_centre(x: u32, y: u32) -> (f32, f32) {
+    let px = ((x as f32 + 0.5) / SIZE as f32 * 2.0 - 1.0) * HALF_VIEW;
+    let py = (1.0 - (y as f32 + 0.5) / SIZE as f32 * 2.0) * HALF_VIEW;
+    (px, py)
+}
+
+/// Distance of pixel `(x, y)`'s centre from the sphere's centre, across the view.
+fn centre_distance(x: u32, y: u32) -> f32 {
+    let (px, py) = pixel_centre(x, y);
+    px.hypot(py)
+}
+
+/// The unit normal of the sphere under pixel `(x, y)`'s centre, if the centre is on it.
+fn sphere_normal(x: u32, y: u32) -> Option<Vec3> {
+    let (px, py) = pixel_centre(x, y);
+    let z2 = 1.0 - px * px - py * py;
+    (z2 > 0.0).then(|| Vec3::new(px, py, z2.sqrt()))
+}
+
+/// `w` in an orthonormal frame around `n` (+z the normal). Any frame will do: the BSDF is
+/// isotropic.
+fn local(n: Vec3, w: Vec3) -> CoreVec3 {
+    let t = n.any_orthonormal_vector();
+    let b = n.cross(t);
+    CoreVec3::new(w.dot(t), w.dot(b), w.dot(n))
+}
+
+#[test]
+fn directional_light_matches_patina_core() {
+    compare("directional_light_matches_patina_core", Light::Directional);
+}
+
+#[test]
+fn point_light_matches_patina_core() {
+    compare("point_light_matches_patina_core", Light::Point);
+}
+
+fn compare(what: &str, light: Light) {
+    if !vulkan_available(what) {
+        return;
+    }
+    let image = render(light);
+
+    let tarnish = copper_under(
+        &[Mineral::Cuprite, Mineral::Brochantite],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let bsdf = tarnish.at(&THICKNESS);
+    let exposure = Exposure { ev100: EV100 }.exposure();
+
+    let (mut compared, mut dark, mut sum) = (0usize, 0usize, 0.0f64);
+    let mut worst = (0.0f32, (0u32, 0u32), [0.0f32; 3], [0.0f32; 3]);
+    let pixel = 2.0 * HALF_VIEW / SIZE as f32;
+    for (i, got) in image.iter().enumerate() {
+        let (x, y) = (i as u32 % SIZE, i as u32 / SIZE);
+        let Some(n) = sphere_normal(x, y) else {
+            // Off the sphere: background, but for the pixel ring where a facet may still cover.
+            let r = centre_distance(x, y);
+            assert!(
+                r < 1.0 + 2.0 * pixel || got[3] == 0.0,
+                "pixel ({x}, {y}), {r:.3} from the centre, is drawn: {got:?}"
+            );
+            continue;
+        };
+        if n.z < MIN_COS_VIEW {
+            continue;
+        }
+        assert_eq!(got[3], 1.0, "pixel ({x}, {y}) on the sphere is not drawn");
+        // On the unit sphere the point is its normal.
+        let (l, irradiance) = light.at(n);
+        let cos_light = n.dot(l);
+        if cos_light < -MIN_COS_LIGHT {
+            // The far side of the terminator: no light reaches it (no ambient, no IBL).
+            assert_eq!(
+                &got[..3],
+                &[0.0; 3],
+                "pixel ({x}, {y}) faces away from the light"
+            );
+            dark += 1;
+            continue;
+        }
+        if cos_light < MIN_COS_LIGHT {
+            continue;
+        }
+        let e = irradiance * exposure;
+        let want = (bsdf.eval(local(n, Vec3::Z), local(n, l)) * cos_light * e).to_array();
+        for c in 0..3 {
+            let rel = (got[c] - want[c]).abs() / want[c];
+            sum += f64::from(rel);
+            if rel > worst.0 {
+                worst = (rel, (x, y), [got[0], got[1], got[2]], want);
+            }
+        }
+        compared += 1;
+    }
+    let mean = sum / (3 * compared) as f64;
+    let (rel, (x, y), got, want) = worst;
+    println!(
+        "{what}: {compared} lit pixels compared (n·v ≥ {MIN_COS_VIEW}, n·l ≥ {MIN_COS_LIGHT}), {dark} \
+         unlit ones black: mean relative difference {mean:.2e}, worst {rel:.2e} at ({x}, {y}): \
+         Bevy {got:?}, patina-core {want:?}"
+    );
+    // The comparison itself: the lit part of the disc is a good third of the image's sphere.
+    let disc = std::f32::consts::PI / (pixel * pixel);
+    assert!(
+        compared as f32 > 0.3 * disc && dark as f32 > 0.1 * disc,
+        "only {compared} lit and {dark} unlit pixels compared, of a disc of {disc:.0}"
+    );
+    assert!(
+        rel <= REL,
+        "Bevy's render differs from patina-core by {rel:.2e} (relative) at pixel ({x}, {y}): \
+         Bevy {got:?}, patina-core {want:?}; mean {mean:.2e} over {compared} pixels"
+    );
+}
