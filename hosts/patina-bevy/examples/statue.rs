@@ -3,7 +3,8 @@
 //! report found it growing), lit by a sun and a warm point light.
 //!
 //! ```sh
-//! cargo run -p patina-bevy --example statue -- --headless statue.png [--size 512]
+//! cargo run -p patina-bevy --example statue -- --headless statue.png [--size 512] [--width W]
+//! cargo run -p patina-bevy --example statue --release -- --headless statue.png --size 720 --width 1280 --time 20
 //! cargo run -p patina-bevy --example statue --features window    # interactive
 //! ```
 //!
@@ -222,18 +223,34 @@ fn setup(world: &mut World, target: Option<Handle<Image>>) {
     }
 }
 
+/// Prints `message` as the example's one line of error and exits with status 2.
+fn usage_error(message: &str) -> ! {
+    eprintln!("statue: error: {message}");
+    std::process::exit(2);
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let flag = |name: &str| {
         args.iter().position(|a| a == name).map(|i| {
             args.get(i + 1)
-                .unwrap_or_else(|| panic!("{name} needs a value"))
-                .clone()
+                .cloned()
+                .unwrap_or_else(|| usage_error(&format!("{name} needs a value")))
         })
     };
-    let size: u32 = flag("--size").map_or(512, |s| s.parse().expect("--size N"));
+    let count = |name: &str, default: u32, max: u32| -> u32 {
+        flag(name).map_or(default, |s| match s.parse::<u32>() {
+            Ok(n) if (1..=max).contains(&n) => n,
+            _ => usage_error(&format!(
+                "{name} `{s}`: expected a whole number in 1..={max}"
+            )),
+        })
+    };
+    let height = count("--size", 512, 8192);
+    let width = count("--width", height, 8192);
+    let timed_frames = flag("--time").map(|_| count("--time", 1, 10_000));
     match flag("--headless") {
-        Some(out) => headless(&PathBuf::from(out), size),
+        Some(out) => headless(&PathBuf::from(out), width, height, timed_frames),
         None => interactive(),
     }
 }
@@ -252,8 +269,10 @@ fn interactive() {
     std::process::exit(2);
 }
 
-/// Renders one frame to `out` (PNG, sRGB) without a window.
-fn headless(out: &std::path::Path, size: u32) {
+/// Renders one frame to `out` (PNG, sRGB) without a window, `width` (rounded up to a multiple
+/// of 64) × `height` texels; with `timed_frames`, then renders that many more and prints the
+/// mean time per frame.
+fn headless(out: &std::path::Path, width: u32, height: u32, timed_frames: Option<u32>) {
     let mut app = App::new();
     app.add_plugins((
         DefaultPlugins.set(WindowPlugin {
@@ -271,8 +290,8 @@ fn headless(out: &std::path::Path, size: u32) {
     app.cleanup();
 
     // Width a multiple of 64: rows of 4-byte texels then need no padding in the readback.
-    let width = size.div_ceil(64) * 64;
-    let mut image = Image::new_target_texture(width, size, TextureFormat::Rgba8UnormSrgb, None);
+    let width = width.div_ceil(64) * 64;
+    let mut image = Image::new_target_texture(width, height, TextureFormat::Rgba8UnormSrgb, None);
     image.texture_descriptor.usage |= TextureUsages::COPY_SRC;
     let target = app.world_mut().resource_mut::<Assets<Image>>().add(image);
     setup(app.world_mut(), Some(target.clone()));
@@ -285,20 +304,44 @@ fn headless(out: &std::path::Path, size: u32) {
     // Done when two consecutive frames agree and the statue is in them: the centre texel (its
     // torso) is no longer the clear colour of the corner. Until the pipeline and the buffers
     // are ready, frames show the background alone.
-    let centre = 4 * (size / 2 * width + width / 2) as usize;
+    let centre = 4 * (height / 2 * width + width / 2) as usize;
+    let mut stable = None;
     for _ in 0..300 {
         app.update();
         let frames = frames.lock().unwrap();
         if let [.., a, b] = &frames[..] {
             if a == b && b[centre..centre + 4] != b[..4] {
-                let png = image::RgbaImage::from_raw(width, size, b.clone())
-                    .expect("readback of width × height RGBA texels");
-                png.save(out)
-                    .unwrap_or_else(|e| panic!("cannot write {}: {e}", out.display()));
-                println!("wrote {} ({width}x{size})", out.display());
-                return;
+                stable = Some(b.clone());
+                break;
             }
         }
     }
-    panic!("no stable frame after 300 updates");
+    let Some(texels) = stable else {
+        usage_error("no stable frame after 300 updates (is a Vulkan driver installed?)")
+    };
+    let png = image::RgbaImage::from_raw(width, height, texels)
+        .expect("readback of width × height RGBA texels");
+    // Written beside the target and renamed, so an old image is never left half overwritten.
+    let partial = out.with_extension("partial.png");
+    if let Err(e) = png
+        .save(&partial)
+        .and_then(|()| Ok(std::fs::rename(&partial, out)?))
+    {
+        usage_error(&format!("cannot write {}: {e}", out.display()));
+    }
+    println!("wrote {} ({width}x{height})", out.display());
+
+    if let Some(n) = timed_frames {
+        // Each update renders and reads back one frame on this thread (no pipelined
+        // rendering), so the wall time per update is the frame time, readback included.
+        let start = std::time::Instant::now();
+        for _ in 0..n {
+            app.update();
+        }
+        let ms = start.elapsed().as_secs_f64() * 1e3 / f64::from(n);
+        println!(
+            "{n} frames at {width}x{height}: {ms:.1} ms per frame ({:.1} fps)",
+            1e3 / ms
+        );
+    }
 }
