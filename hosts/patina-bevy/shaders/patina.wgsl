@@ -6,11 +6,15 @@
 // Radiance per light: patina_eval(wo, wi) · cos θi · E, with E the light's irradiance at the
 // surface as Bevy's own PBR shader computes it (the light colour premultiplied on the CPU by the
 // illuminance, or by the intensity / 4π and the inverse-square range falloff), times the view's
-// exposure. No shadows, no ambient or image-based light (see the crate docs).
+// exposure, times Bevy's own shadow-map lookup (bevy_pbr::shadows) for a light with shadows
+// enabled on a mesh that receives them. No ambient or image-based light (see the crate docs).
 
 #import bevy_pbr::forward_io::VertexOutput
 #import bevy_pbr::mesh_view_bindings::{view, lights, clustered_lights}
-#import bevy_pbr::mesh_view_types::POINT_LIGHT_FLAGS_SPOT_LIGHT_Y_NEGATIVE
+#import bevy_pbr::mesh_view_types::{POINT_LIGHT_FLAGS_SPOT_LIGHT_Y_NEGATIVE, POINT_LIGHT_FLAGS_SHADOWS_ENABLED_BIT, DIRECTIONAL_LIGHT_FLAGS_SHADOWS_ENABLED_BIT}
+#import bevy_pbr::mesh_bindings::mesh
+#import bevy_pbr::mesh_types::MESH_FLAGS_SHADOW_RECEIVER_BIT
+#import bevy_pbr::shadows::{fetch_directional_shadow, fetch_point_shadow, fetch_spot_shadow}
 #import bevy_pbr::clustered_forward::{view_fragment_cluster_index, unpack_clusterable_object_index_ranges, get_clusterable_object_id}
 #ifdef TONEMAP_IN_SHADER
 #import bevy_core_pipeline::tonemapping::{tone_mapping, screen_space_dither}
@@ -106,25 +110,40 @@ fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
     let wo = patina_bevy_local(frame, v);
 
     var radiance = vec3<f32>(0.0);
+    // Shadow maps are looked up as bevy_pbr's apply_pbr_lighting does: only on a mesh that
+    // receives shadows (NotShadowReceiver clears the flag), only for a light whose shadows are
+    // enabled, with the light's own depth and normal biases (applied inside the fetch, along the
+    // interpolated normal) and its PCF or PCSS filtering.
+    let receiver = (mesh[in.instance_index].flags & MESH_FLAGS_SHADOW_RECEIVER_BIT) != 0u;
+    let view_z = (view.view_from_world * vec4<f32>(p, 1.0)).z;
 
     // Directional lights: colour premultiplied by the illuminance (lux).
     for (var i = 0u; i < lights.n_directional_lights; i++) {
         let light = &lights.directional_lights[i];
-        radiance += patina_bevy_reflect(bsdf, frame, wo, (*light).direction_to_light) * (*light).color.rgb;
+        let f = patina_bevy_reflect(bsdf, frame, wo, (*light).direction_to_light);
+        if all(f == vec3<f32>(0.0)) {
+            continue;
+        }
+        var shadow = 1.0;
+        if receiver && ((*light).flags & DIRECTIONAL_LIGHT_FLAGS_SHADOWS_ENABLED_BIT) != 0u {
+            shadow = fetch_directional_shadow(i, in.world_position, n, view_z, in.position.xy);
+        }
+        radiance += f * (*light).color.rgb * shadow;
     }
 
     // Point and spot lights of this fragment's cluster: colour premultiplied by intensity / 4π.
-    let view_z = (view.view_from_world * vec4<f32>(p, 1.0)).z;
     let cluster = view_fragment_cluster_index(in.position.xy, view_z, orthographic);
     let ranges = unpack_clusterable_object_index_ranges(cluster);
     for (var i = ranges.first_point_light_index_offset; i < ranges.first_reflection_probe_index_offset; i++) {
-        let light = &clustered_lights.data[get_clusterable_object_id(i)];
+        let light_id = get_clusterable_object_id(i);
+        let light = &clustered_lights.data[light_id];
         let to_light = (*light).position_radius.xyz - p;
         let d2 = dot(to_light, to_light);
         let l = to_light * inverseSqrt(d2);
         var e = (*light).color_inverse_square_range.rgb
             * patina_bevy_falloff(d2, (*light).color_inverse_square_range.w);
-        if i >= ranges.first_spot_light_index_offset {
+        let spot = i >= ranges.first_spot_light_index_offset;
+        if spot {
             // The spot's axis is packed as its x and z, and the sign of y in a flag; the cone's
             // smooth edge as a scale and offset of cos(angle to the axis), squared, as in
             // bevy_pbr's spot_light.
@@ -137,7 +156,19 @@ fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
             let cone = saturate(dot(-axis, l) * c.z + c.w);
             e *= cone * cone;
         }
-        radiance += patina_bevy_reflect(bsdf, frame, wo, l) * e;
+        let f = patina_bevy_reflect(bsdf, frame, wo, l);
+        if all(f * e == vec3<f32>(0.0)) {
+            continue;
+        }
+        var shadow = 1.0;
+        if receiver && ((*light).flags & POINT_LIGHT_FLAGS_SHADOWS_ENABLED_BIT) != 0u {
+            if spot {
+                shadow = fetch_spot_shadow(light_id, in.world_position, n, (*light).shadow_map_near_z, in.position.xy);
+            } else {
+                shadow = fetch_point_shadow(light_id, in.world_position, n, in.position.xy);
+            }
+        }
+        radiance += f * e * shadow;
     }
 
     var color = vec4<f32>(view.exposure * radiance, 1.0);
