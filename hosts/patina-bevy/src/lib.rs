@@ -57,9 +57,15 @@
 //!   falloff windowed at the light's range, spot lights with Bevy's cone attenuation; the sum is
 //!   scaled by the camera's exposure, as Bevy's own shader does. The light's `radius` (Bevy's
 //!   spherical area light) is ignored: every light is a point or a direction.
-//! * Not yet: shadows (shadow maps are not sampled, so a Patina surface is lit through
-//!   occluders; it still casts shadows onto other materials), ambient light, environment maps
-//!   and light probes, rect lights, screen-space effects (SSAO, SSR), fog, and transmission.
+//! * Shadows: Bevy's own shadow maps, looked up through `bevy_pbr::shadows`
+//!   (`fetch_directional_shadow`, `fetch_point_shadow`, `fetch_spot_shadow`) as Bevy's PBR
+//!   shader does: for a light with `shadow_maps_enabled`, on a mesh without
+//!   `NotShadowReceiver`, with the light's depth and normal biases (along the interpolated
+//!   normal), its cascades and its PCF or soft-shadow filtering. Contact shadows are not
+//!   applied. The statue test (`tests/statue_matches_tracer.rs`) checks the result against the
+//!   reference tracer's shadow rays: the mean colour of the self-shadowing statue agrees to 1%.
+//! * Not yet: ambient light, environment maps and light probes, rect lights, screen-space
+//!   effects (SSAO, SSR), fog, and transmission.
 //!   Image-based light through Bevy's prefiltered environment maps would be an approximation
 //!   (the maps are filtered for GGX lobes, Patina's BSDF is a sum of lobes and a
 //!   Kubelka-Munk diffuse part); it is not attempted here.

@@ -24,8 +24,17 @@
 //!
 //! That the test can fail: each age's Bevy mean must also differ from the *other* ages'
 //! tracer means by more than [`REL`] in some channel (asserted), so a render with the wrong
-//! map would not pass. By hand: with the light 5% brighter (`LIGHT_SCALE = 1.05`) every age
-//! fails by about 5%.
+//! map would not pass. By hand: with the light 5% brighter (`LIGHT_SCALE = 1.05`) the test
+//! fails, every age's means then +5.7% to +6.0% off.
+//!
+//! Measured (lavapipe): Bevy's means are +0.65% (1 y), +0.67% (5 y) and +0.95% (20 y) above the
+//! tracer's, the same in R, G and B; 13456 pixels compared (all of the tracer's wholly covered
+//! ones; Bevy draws 13781, the tracer covers 731 more in part). Per pixel the images differ by
+//! 3-7.5% of the mean (mean absolute difference), mostly along shadow edges. Of the mean
+//! difference, shadow-map disagreement (pixels black in one image and lit in the other: about
+//! 270 lit only in Bevy, 210 only in the tracer) accounts for +0.04% to +0.1%; the rest is in
+//! pixels lit in both, a uniform scale of about +0.6% not yet explained (Bevy's scale is right:
+//! sphere_matches_cpu.rs agrees with patina-core to 1e-4 on average).
 //!
 //! Without a Vulkan adapter the test is skipped with a notice, unless `PATINA_REQUIRE_GPU=1`.
 
@@ -371,6 +380,31 @@ fn aged_statue_matches_reference_tracer() {
             }
         }
         let per_pixel = abs / (3 * n_both) as f64 / (want.iter().sum::<f64>() / 3.0);
+        // Where the difference comes from: pixels the tracer has black (in shadow, or facing
+        // away) that Bevy lights, the reverse, and the pixels lit in both.
+        let dark = |p: [f32; 3]| p == [0.0; 3];
+        let (mut only_bevy, mut only_tracer, mut lit) = ((0usize, 0.0f64), (0usize, 0.0f64), 0.0);
+        for i in (0..both.len()).filter(|&i| both[i]) {
+            let d: f64 = (0..3)
+                .map(|c| f64::from(bevy_rgb[i][c]) / exposure - f64::from(reference[i][c]))
+                .sum::<f64>()
+                / 3.0;
+            match (dark(bevy_rgb[i]), dark(reference[i])) {
+                (false, true) => only_bevy = (only_bevy.0 + 1, only_bevy.1 + d),
+                (true, false) => only_tracer = (only_tracer.0 + 1, only_tracer.1 + d),
+                _ => lit += d,
+            }
+        }
+        let of_mean = |d: f64| 100.0 * d / n_both as f64 / (want.iter().sum::<f64>() / 3.0);
+        println!(
+            "{age:>2} y: of the mean difference, {:+.2}% from {} pixels lit only in Bevy, {:+.2}% \
+             from {} lit only in the tracer, {:+.2}% from the rest",
+            of_mean(only_bevy.1),
+            only_bevy.0,
+            of_mean(only_tracer.1),
+            only_tracer.0,
+            of_mean(lit),
+        );
         println!(
             "{age:>2} y: Bevy {got:.4?}, tracer {want:.4?}, relative difference \
              [{:+.2}%, {:+.2}%, {:+.2}%]; pixels: Bevy {n_drawn}, tracer {n_traced} (+{partial} \
