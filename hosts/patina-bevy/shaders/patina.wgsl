@@ -11,7 +11,11 @@
 #import bevy_pbr::forward_io::VertexOutput
 #import bevy_pbr::mesh_view_bindings::{view, lights, clustered_lights}
 #import bevy_pbr::mesh_view_types::POINT_LIGHT_FLAGS_SPOT_LIGHT_Y_NEGATIVE
-#import bevy_pbr::clustered_forward::{view_fragment_cluster_index, unpack_clusterable_object_index_ranges, get_clusterable_object_id}
+#import bevy_pbr::clustered_forward::{view_fragment_cluster_index, unpack_clusterable_object_index_ranges, get_clusterable_object_id, ClusterableObjectIndexRanges}
+#ifdef ENVIRONMENT_MAP
+#import bevy_pbr::environment_map::compute_radiances
+#import bevy_pbr::lighting::LayerLightingInput
+#endif
 #ifdef TONEMAP_IN_SHADER
 #import bevy_core_pipeline::tonemapping::{tone_mapping, screen_space_dither}
 #import bevy_render::maths::powsafe
@@ -83,6 +87,128 @@ fn patina_bevy_falloff(distance_squared: f32, inverse_range_squared: f32) -> f32
     return window * window / max(distance_squared, 1e-4);
 }
 
+// ---- Image-based light: Bevy's prefiltered environment maps, split per lobe --------------
+//
+// Karis's split sum (SIGGRAPH 2013 course notes, "Real Shading in Unreal Engine 4"), applied
+// to each part of Patina's BSDF on its own: the diffuse body takes Bevy's irradiance map times
+// its exact directional albedo y(μo) diffuse_albedo; each specular lobe (and the thin film's
+// metal lobe) takes Bevy's specular map, prefiltered at the lobe's GGX roughness, times the
+// lobe's RGB directional albedo at wo. That albedo is integrated here, per fragment, by a fixed
+// stratified quadrature of the lobe's own sampler (the estimator mean(f cos / pdf), as
+// patina-core tabulates its albedo tables, but in RGB: a conductor's Fresnel and the
+// coupling's x(μi) vary with wi). In a uniform environment the result is the BSDF's
+// directional albedo times the radiance, up to that quadrature; elsewhere it carries the split
+// sum's approximation (the lighting and the BSDF integrated separately, the lobe's shape
+// stood in by Bevy's GGX prefilter).
+
+// Directions per lobe of the albedo quadrature. A visible-normal sampler's weight is F G2/G1,
+// nearly constant over the lobe, so a few stratified points suffice: on the test's sphere in a
+// uniform environment, 16 points leave the mean over pixels of one μo within 0.2% of the exact
+// albedo and single pixels within 8% (the point set turns with the Phong sampler's frame from
+// pixel to pixel); 32 points, 0.1% and 5.5%.
+const PATINA_BEVY_IBL_POINTS: u32 = 16u;
+
+// Point j of PATINA_BEVY_IBL_POINTS (a power of two) on the unit square: Hammersley, stratified
+// in x, the base-2 radical inverse in y, both centred in their cells. (Uncentred, the radical
+// inverse is a left-endpoint rule in the sampler's azimuth, and with 8 points the albedo of
+// this test's lobes read 8% high.)
+fn patina_bevy_ibl_point(j: u32) -> vec2<f32> {
+    let n = f32(PATINA_BEVY_IBL_POINTS);
+    return vec2<f32>((f32(j) + 0.5) / n, f32(reverseBits(j)) * 2.3283064e-10 + 0.5 / n);
+}
+
+// The GGX α that stands for a lobe's shape in Bevy's prefiltered map.
+fn patina_bevy_lobe_alpha(l: PatinaLobe) -> f32 {
+    if l.shape_kind == PATINA_SHAPE_PHONG {
+        return patina_phong_to_alpha(l.shape_param);
+    }
+    return l.shape_param;
+}
+
+// ∫ f_lobe(wo, wi) cos θi dωi for one specular lobe (the `keep` of a thin film applied by the
+// caller), in RGB; `xo` is the exit factor x(μo) of a coupled lobe.
+fn patina_bevy_lobe_albedo(b: PatinaBsdf, l: PatinaLobe, wo: vec3<f32>, xo: f32) -> vec3<f32> {
+    var sum = vec3<f32>(0.0);
+    for (var j = 0u; j < PATINA_BEVY_IBL_POINTS; j++) {
+        let wi = patina_shape_sample(l.shape_kind, l.shape_param, wo, patina_bevy_ibl_point(j));
+        if !(wi.z > 0.0) {
+            continue;
+        }
+        let h = patina_normalize_or(wo + wi, vec3<f32>(0.0, 0.0, 1.0));
+        let vp = patina_shape_eval_pdf(l.shape_kind, l.shape_param, wo, wi, h);
+        if !(vp.y > 0.0) {
+            continue;
+        }
+        let c = select(1.0, xo * patina_exit(b, wi.z), l.coupled != 0u);
+        sum += l.weight * patina_lobe_fresnel(b, l, dot(wo, h)) * (vp.x * c * wi.z / vp.y);
+    }
+    return sum / f32(PATINA_BEVY_IBL_POINTS);
+}
+
+// The thin film's metal lobe (see patina_eval_inner), its albedo by the same quadrature.
+fn patina_bevy_film_albedo(b: PatinaBsdf, wo: vec3<f32>) -> vec3<f32> {
+    var sum = vec3<f32>(0.0);
+    for (var j = 0u; j < PATINA_BEVY_IBL_POINTS; j++) {
+        let wi = patina_ggx_sample(wo, b.film_alpha, patina_bevy_ibl_point(j));
+        if !(wi.z > 0.0) {
+            continue;
+        }
+        let h = patina_normalize_or(wo + wi, vec3<f32>(0.0, 0.0, 1.0));
+        let vp = patina_ggx_eval_pdf(wo, wi, h, b.film_alpha);
+        if !(vp.y > 0.0) {
+            continue;
+        }
+        let cos_d = dot(wo, h);
+        let f = patina_fresnel_conductor(cos_d, b.metal_exp_a, b.metal_exp_b)
+            * patina_film_tint(b.film_table, b.film_nm, cos_d);
+        sum += f * (vp.x * wi.z / vp.y);
+    }
+    return sum * (b.film_c / f32(PATINA_BEVY_IBL_POINTS));
+}
+
+#ifdef ENVIRONMENT_MAP
+// Radiance toward the eye from Bevy's environment map light (and reflection probes), before
+// the view's exposure. `n` and `v` are world-space unit normal and view direction, `wo` the
+// view direction in the shading frame.
+fn patina_bevy_environment(
+    bsdf: PatinaBsdf,
+    wo: vec3<f32>,
+    n: vec3<f32>,
+    v: vec3<f32>,
+    p: vec3<f32>,
+    ranges: ptr<function, ClusterableObjectIndexRanges>,
+) -> vec3<f32> {
+    var input: LayerLightingInput;
+    input.N = n;
+    input.R = reflect(-v, n);
+    input.NdotV = max(dot(n, v), 1e-4);
+    // The body takes the irradiance map, which no roughness affects.
+    input.perceptual_roughness = 1.0;
+    input.roughness = 1.0;
+    let keep = 1.0 - bsdf.film_c;
+    let xyo = patina_exits(bsdf, wo.z);
+    var total = vec3<f32>(0.0);
+    if keep > 0.0 {
+        let body = bsdf.diffuse_albedo * xyo.xyz * keep;
+        total += body * compute_radiances(input, ranges, p, false).irradiance;
+        for (var k = 0u; k < bsdf.count; k++) {
+            let l = bsdf.lobes[k];
+            let alpha = max(patina_bevy_lobe_alpha(l), PATINA_ALPHA_MIN);
+            input.roughness = alpha;
+            input.perceptual_roughness = sqrt(alpha);
+            let radiance = compute_radiances(input, ranges, p, false).radiance;
+            total += patina_bevy_lobe_albedo(bsdf, l, wo, xyo.w) * (radiance * keep);
+        }
+    }
+    if bsdf.film_c > 0.0 {
+        input.roughness = bsdf.film_alpha;
+        input.perceptual_roughness = sqrt(bsdf.film_alpha);
+        total += patina_bevy_film_albedo(bsdf, wo) * compute_radiances(input, ranges, p, false).radiance;
+    }
+    return total;
+}
+#endif
+
 @fragment
 fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
     var uv = vec2<f32>(0.0);
@@ -116,7 +242,7 @@ fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
     // Point and spot lights of this fragment's cluster: colour premultiplied by intensity / 4π.
     let view_z = (view.view_from_world * vec4<f32>(p, 1.0)).z;
     let cluster = view_fragment_cluster_index(in.position.xy, view_z, orthographic);
-    let ranges = unpack_clusterable_object_index_ranges(cluster);
+    var ranges = unpack_clusterable_object_index_ranges(cluster);
     for (var i = ranges.first_point_light_index_offset; i < ranges.first_reflection_probe_index_offset; i++) {
         let light = &clustered_lights.data[get_clusterable_object_id(i)];
         let to_light = (*light).position_radius.xyz - p;
@@ -139,6 +265,10 @@ fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
         }
         radiance += patina_bevy_reflect(bsdf, frame, wo, l) * e;
     }
+
+#ifdef ENVIRONMENT_MAP
+    radiance += patina_bevy_environment(bsdf, wo, n, v, p, &ranges);
+#endif
 
     var color = vec4<f32>(view.exposure * radiance, 1.0);
 #ifdef TONEMAP_IN_SHADER

@@ -21,6 +21,11 @@
 //! that sensitive to the normal.) The rest of the sphere is checked too: every
 //! pixel is drawn, and beyond the terminator black (no ambient light reaches it).
 //!
+//! The same sphere in a uniform environment (Bevy's `EnvironmentMapLight` of one colour, no other
+//! light) checks the image-based light: a surface in a uniform environment of radiance `L`
+//! reflects `L` times its directional albedo at `wo`, which patina-core's own sampler gives
+//! here (see [`ENV_BIN_REL`] for the tolerances).
+//!
 //! Without a Vulkan adapter the test is skipped with a notice, unless `PATINA_REQUIRE_GPU=1`
 //! (as CI sets), which makes it fail.
 
@@ -75,7 +80,23 @@ enum Light {
     Directional,
     /// A point light at [`POINT_AT`] of [`POINT_LUMENS`], its range far beyond the sphere.
     Point,
+    /// Bevy's environment map light of one colour, [`ENV_COLOUR`] at [`ENV_INTENSITY`], on the
+    /// camera: the same radiance from every direction.
+    Environment,
 }
+
+/// The uniform environment's colour (linear) and intensity (cd/m²).
+const ENV_COLOUR: [f32; 3] = [0.9, 1.0, 0.8];
+const ENV_INTENSITY: f32 = 2.0;
+/// The environment test's tolerances, relative. The shader integrates each lobe's albedo with
+/// 16 points of the lobe's own sampler (see shaders/patina.wgsl); patina-core's albedo here
+/// comes from 2¹⁶ points of the whole BSDF's sampler (equal to a 3000 × 3000 grid quadrature of
+/// `eval` to 1e-5). A few points have a bias, which shows in the mean over all pixels of one
+/// μo (one tenth of [0, 1]): measured 0.2% at most, uncentred points read 8% high. Single
+/// pixels differ by up to 8%, as the point set turns with the sampler's frame.
+const ENV_BIN_REL: f32 = 0.01;
+const ENV_PIXEL_REL: f32 = 0.1;
+const ENV_MEAN_REL: f32 = 0.015;
 
 /// The point light: position, power (lm) and range (m). Close enough that direction and
 /// distance vary over the sphere; Bevy's range window, `(1 - (d/range)⁴)²`, is 1 - 2e-6 here.
@@ -90,6 +111,7 @@ impl Light {
     fn at(self, p: Vec3) -> (Vec3, f32) {
         match self {
             Light::Directional => (to_light(), ILLUMINANCE),
+            Light::Environment => unreachable!("the environment is compared as an albedo"),
             Light::Point => {
                 let d = POINT_AT - p;
                 let d2 = d.length_squared();
@@ -184,26 +206,40 @@ fn render(light: Light) -> Vec<[f32; 4]> {
 
     world.spawn((Mesh3d(sphere), MeshMaterial3d(material)));
     match light {
-        Light::Directional => world.spawn((
-            DirectionalLight {
-                illuminance: ILLUMINANCE,
-                shadow_maps_enabled: false,
-                ..default()
-            },
-            Transform::from_translation(to_light()).looking_at(Vec3::ZERO, Vec3::Y),
-        )),
-        Light::Point => world.spawn((
-            PointLight {
-                intensity: POINT_LUMENS,
-                range: POINT_RANGE,
-                radius: 0.0,
-                shadow_maps_enabled: false,
-                ..default()
-            },
-            Transform::from_translation(POINT_AT),
-        )),
-    };
-    world.spawn((
+        Light::Directional => {
+            world.spawn((
+                DirectionalLight {
+                    illuminance: ILLUMINANCE,
+                    shadow_maps_enabled: false,
+                    ..default()
+                },
+                Transform::from_translation(to_light()).looking_at(Vec3::ZERO, Vec3::Y),
+            ));
+        }
+        Light::Point => {
+            world.spawn((
+                PointLight {
+                    intensity: POINT_LUMENS,
+                    range: POINT_RANGE,
+                    radius: 0.0,
+                    shadow_maps_enabled: false,
+                    ..default()
+                },
+                Transform::from_translation(POINT_AT),
+            ));
+        }
+        // A component of the camera (below).
+        Light::Environment => {}
+    }
+    let environment = matches!(light, Light::Environment).then(|| {
+        let [r, g, b] = ENV_COLOUR;
+        let mut images = world.resource_mut::<Assets<Image>>();
+        EnvironmentMapLight {
+            intensity: ENV_INTENSITY,
+            ..EnvironmentMapLight::solid_color(&mut images, Color::linear_rgb(r, g, b))
+        }
+    });
+    let mut camera = world.spawn((
         Camera3d::default(),
         Camera {
             // Alpha 0 marks the background.
@@ -224,6 +260,9 @@ fn render(light: Light) -> Vec<[f32; 4]> {
         DebandDither::Disabled,
         Exposure { ev100: EV100 },
     ));
+    if let Some(environment) = environment {
+        camera.insert(environment);
+    }
 
     // The target is read back every frame. The first frames can be empty (the pipeline, bind
     // groups and meshes become ready over a few frames); the render is done when two
@@ -295,6 +334,128 @@ fn directional_light_matches_patina_core() {
 #[test]
 fn point_light_matches_patina_core() {
     compare("point_light_matches_patina_core", Light::Point);
+}
+
+/// Radical inverse in base `b` of `i`, in [0, 1).
+fn radical_inverse(mut i: u32, b: u32) -> f32 {
+    let (mut inv, mut f) = (0.0f64, 1.0 / f64::from(b));
+    while i > 0 {
+        inv += f64::from(i % b) * f;
+        i /= b;
+        f /= f64::from(b);
+    }
+    inv as f32
+}
+
+/// The directional albedo `∫ f cos θi dωi` at `μo` of `bsdf`, by 2¹⁶ points of its own
+/// sampler (Halton in 2 and 3 for the direction, stratified for the lobe choice).
+fn directional_albedo(bsdf: &patina_core::LayeredBsdf<CoreVec3>, mu: f32) -> [f32; 3] {
+    const N: u32 = 1 << 16;
+    let wo = CoreVec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    let mut acc = [0.0f64; 3];
+    for i in 0..N {
+        let u_lobe = (i as f32 + 0.5) / N as f32;
+        let u = patina_core::glam::Vec2::new(radical_inverse(i, 2), radical_inverse(i, 3));
+        if let Some(s) = bsdf.sample(wo, u_lobe, u) {
+            for c in 0..3 {
+                acc[c] += f64::from(s.weight[c]);
+            }
+        }
+    }
+    acc.map(|a| (a / f64::from(N)) as f32)
+}
+
+#[test]
+fn uniform_environment_matches_patina_core_albedo() {
+    let what = "uniform_environment_matches_patina_core_albedo";
+    if !vulkan_available(what) {
+        return;
+    }
+    let image = render(Light::Environment);
+    let tarnish = copper_under(
+        &[Mineral::Cuprite, Mineral::Brochantite],
+        SpecularCoupling::Physical,
+    )
+    .unwrap();
+    let bsdf = tarnish.at(&THICKNESS);
+    let scale = ENV_INTENSITY * Exposure { ev100: EV100 }.exposure();
+    // In a uniform environment of radiance L a surface reflects L times its directional
+    // albedo, which depends on μo = n·v alone (the BSDF is isotropic and the thickness uniform):
+    // tabulated at 65 μo and interpolated linearly.
+    const NODES: usize = 65;
+    let table: Vec<[f32; 3]> = (0..NODES)
+        .map(|k| directional_albedo(&bsdf, k as f32 / (NODES - 1) as f32))
+        .collect();
+    let albedo = |mu: f32| -> [f32; 3] {
+        let x = mu.clamp(0.0, 1.0) * (NODES - 1) as f32;
+        let k = (x as usize).min(NODES - 2);
+        let f = x - k as f32;
+        core::array::from_fn(|c| table[k][c] + (table[k + 1][c] - table[k][c]) * f)
+    };
+    let (mut compared, mut sum) = (0usize, 0.0f64);
+    let mut bins = [[0.0f64; 7]; 10];
+    let mut worst = (0.0f32, (0u32, 0u32), [0.0f32; 3], [0.0f32; 3]);
+    for (i, got) in image.iter().enumerate() {
+        let (x, y) = (i as u32 % SIZE, i as u32 / SIZE);
+        let Some(n) = sphere_normal(x, y) else {
+            continue;
+        };
+        if n.z < MIN_COS_VIEW {
+            continue;
+        }
+        assert_eq!(got[3], 1.0, "pixel ({x}, {y}) on the sphere is not drawn");
+        let a = albedo(n.z);
+        let want: [f32; 3] = core::array::from_fn(|c| a[c] * ENV_COLOUR[c] * scale);
+        for c in 0..3 {
+            let rel = (got[c] - want[c]).abs() / want[c];
+            sum += f64::from(rel);
+            if rel > worst.0 {
+                worst = (rel, (x, y), [got[0], got[1], got[2]], want);
+            }
+        }
+        compared += 1;
+        let bin = &mut bins[((n.z * 10.0) as usize).min(9)];
+        for c in 0..3 {
+            bin[c] += f64::from(got[c] / want[c]);
+        }
+        bin[3] += 1.0;
+    }
+    let mut worst_bin = 0.0f64;
+    for (k, b) in bins.iter().enumerate().filter(|(_, b)| b[3] > 0.0) {
+        let ratio = [b[0] / b[3], b[1] / b[3], b[2] / b[3]];
+        println!(
+            "  μo in [{:.1}, {:.1}): Bevy / patina-core {:.4} {:.4} {:.4} over {} pixels",
+            k as f32 / 10.0,
+            (k + 1) as f32 / 10.0,
+            ratio[0],
+            ratio[1],
+            ratio[2],
+            b[3]
+        );
+        worst_bin = ratio.iter().fold(worst_bin, |w, r| w.max((r - 1.0).abs()));
+    }
+    let mean = sum / (3 * compared).max(1) as f64;
+    let (rel, (x, y), got, want) = worst;
+    println!(
+        "{what}: {compared} pixels compared (n·v ≥ {MIN_COS_VIEW}): mean relative difference \
+         {mean:.2e}, worst {rel:.2e} at ({x}, {y}): Bevy {got:?}, patina-core {want:?}"
+    );
+    let pixel = 2.0 * HALF_VIEW / SIZE as f32;
+    let disc = std::f32::consts::PI / (pixel * pixel);
+    assert!(
+        compared as f32 > 0.8 * disc,
+        "only {compared} of a disc of {disc:.0} compared"
+    );
+    assert!(
+        worst_bin <= f64::from(ENV_BIN_REL),
+        "over the pixels of one μo Bevy's environment light differs from patina-core's albedo \
+         by {worst_bin:.2e} on average"
+    );
+    assert!(
+        rel <= ENV_PIXEL_REL && mean <= f64::from(ENV_MEAN_REL),
+        "Bevy's environment light differs from patina-core's albedo by {rel:.2e} at pixel \
+         ({x}, {y}): Bevy {got:?}, patina-core {want:?}; mean {mean:.2e}"
+    );
 }
 
 fn compare(what: &str, light: Light) {
