@@ -3,7 +3,8 @@
 //! Patina's layered copper-tarnish BSDF in [Bevy](https://bevyengine.org) 0.19: a
 //! [`PatinaPlugin`] and a [`PatinaMaterial`] whose fragment shader evaluates
 //! [`patina_wgsl`]'s `patina_eval` (the WGSL port of patina-core's layered BSDF, equal to the CPU
-//! to 1e-4) for every directional, point and spot light Bevy has clustered for the fragment.
+//! to 1e-4) for every directional, point and spot light Bevy has clustered for the fragment, and
+//! for Bevy's environment map light.
 //!
 //! ```no_run
 //! use bevy::prelude::*;
@@ -64,11 +65,19 @@
 //!   normal), its cascades and its PCF or soft-shadow filtering. Contact shadows are not
 //!   applied. The statue test (`tests/statue_matches_tracer.rs`) checks the result against the
 //!   reference tracer's shadow rays: the mean colour of the self-shadowing statue agrees to 1%.
-//! * Not yet: ambient light, environment maps and light probes, rect lights, screen-space
-//!   effects (SSAO, SSR), fog, and transmission.
-//!   Image-based light through Bevy's prefiltered environment maps would be an approximation
-//!   (the maps are filtered for GGX lobes, Patina's BSDF is a sum of lobes and a
-//!   Kubelka-Munk diffuse part); it is not attempted here.
+//! * Image-based light: an `EnvironmentMapLight` on the camera (and reflection probes), through
+//!   Bevy's prefiltered maps, by Karis's split sum applied to each part of the BSDF on its own:
+//!   the Kubelka-Munk body takes the irradiance map times its exact directional albedo at `wo`;
+//!   each specular lobe (and a thin film's metal lobe) takes the specular map at the lobe's GGX
+//!   roughness (a Phong lobe's equivalent α) times the lobe's RGB directional albedo, which the
+//!   shader integrates per fragment with 16 points of the lobe's own sampler. In a uniform
+//!   environment that is the BSDF's albedo times the radiance: on lavapipe the mean over the
+//!   pixels of one `μo` is within 0.2% of patina-core's albedo, single pixels within 8%
+//!   (`tests/sphere_matches_cpu.rs`). Elsewhere it is the split sum's approximation: lighting
+//!   and BSDF integrated separately, each lobe's shape stood in for by Bevy's GGX prefilter.
+//!   Environment light is not shadowed (Bevy's own materials only darken it with SSAO).
+//! * Not yet: `AmbientLight`, irradiance volumes, rect lights, screen-space effects (SSAO,
+//!   SSR), fog, and transmission.
 //! * Tonemapping: with an `Hdr` camera Bevy's tonemapping pass applies as for any material;
 //!   without one the shader tonemaps (and dithers) itself, through `bevy_core_pipeline`'s
 //!   `tone_mapping`, as Bevy's own PBR shader does.
