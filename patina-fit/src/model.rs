@@ -12,14 +12,25 @@
 //! the material), so it is computed here from the BSDF's own public `eval`, by a fixed
 //! deterministic quadrature:
 //!
-//! - `wo`: [`MU_STRATA`] cosine-weighted strata in `μo = cos θo` (the BSDF is isotropic, so
-//!   one azimuth suffices);
+//! - `wo`: [`MU_NODES`] Gauss-Legendre nodes in `μo = cos θo` on `[0, 1]`, the cosine weight
+//!   `2 μo` folded into their weights (the BSDF is isotropic, so one azimuth suffices). The
+//!   directional albedo rises steeply towards grazing (Fresnel), and as a function of the
+//!   measure `μo²` it has a square-root edge there: the midpoint rule in `μo²` this replaced
+//!   read 0.06-1.3% low with 6 strata, Gauss-Legendre in `μo` is within 0.07% with 4 nodes;
 //! - `wi`: Hammersley points mapped by fixed densities, one per lobe shape the stack has (GGX
 //!   visible-normal sampling at the roughness of the metal, of the cuprite and of the top
-//!   interface) plus the cosine density, combined with the balance heuristic (Veach & Guibas
+//!   interface, roughnesses within a factor [`ALPHA_MERGE`] of a smaller one sharing its
+//!   density) plus the cosine density, combined with the balance heuristic (Veach & Guibas
 //!   1995, multi-sample MIS). No density depends on the thicknesses, so the weight of every
 //!   direction is a fixed number. (The couplings that widen buried lobes only widen them, and
-//!   the cosine density covers the diffuse term.)
+//!   the cosine density covers the diffuse term.) With `wo` in the `xz` plane the integrand is
+//!   symmetric under `y -> -y` and so is every density, so the points' azimuths span half a
+//!   turn: each evaluation stands for a mirrored pair, twice the points for the same cost.
+//!
+//! Against a dense product Gauss-Legendre quadrature of the same `eval`
+//! (`tests/forward_oracle.rs`, on 0-2 µm of cuprite under 0-40 µm of brochantite or black
+//! crust, every coupling) the albedo is within 0.35% everywhere; its error averages under 0.1%
+//! over the grid, -0.2% in green and blue for brochantite under the three historical couplings.
 //!
 //! The estimate is therefore a fixed linear functional of `f`: smooth in the thicknesses (no
 //! sample flips lobe as they change), bit-identical on every run, and the same for the ground
@@ -32,10 +43,15 @@ use patina_maps::Mineral;
 
 use crate::FitError;
 
-/// Number of cosine-weighted `μo` strata of the quadrature.
-pub const MU_STRATA: usize = 6;
-/// Directions `wi` drawn from each component density, per `wo`.
-pub const SAMPLES_PER_COMPONENT: usize = 64;
+/// Number of Gauss-Legendre nodes in `μo` of the quadrature.
+pub const MU_NODES: usize = 4;
+/// Directions `wi` drawn from each component density, per `wo` (a power of two: the
+/// Hammersley set is then a (0, m, 2)-net in base 2).
+pub const SAMPLES_PER_COMPONENT: usize = 128;
+/// Lobe roughnesses within this factor of a smaller one are sampled with the smaller one's
+/// density: visible-normal sampling at α covers a lobe at up to 1.5 α about as well as its
+/// own would, and each density dropped buys the others samples.
+pub const ALPHA_MERGE: f32 = 1.5;
 
 /// What the texture's colours hold of the surface's gloss.
 ///
@@ -142,15 +158,46 @@ fn lobe_alpha(l: Lobe) -> f32 {
     }
 }
 
-/// The distinct roughnesses, clamped to `[ALPHA_MIN, 1]`, sorted.
+/// The roughnesses to sample, clamped to `[ALPHA_MIN, 1]`, sorted: each one more than
+/// [`ALPHA_MERGE`] times the previous one kept.
 fn lobe_alphas(a: &[f32]) -> Vec<f32> {
     let mut v: Vec<f32> = a
         .iter()
         .map(|x| x.clamp(microfacet::ALPHA_MIN, 1.0))
         .collect();
     v.sort_by(f32::total_cmp);
-    v.dedup_by(|a, b| (*a - *b).abs() < 1e-4);
+    // `dedup_by` hands the later element first and the last one kept second.
+    v.dedup_by(|later, kept| *later <= *kept * ALPHA_MERGE);
     v
+}
+
+/// The `μo` nodes and their weights for `∫₀¹ g(μ) 2μ dμ`: Gauss-Legendre on `[0, 1]` with
+/// the cosine weight `2μ` folded into the weights, exact for polynomial `g` up to degree
+/// `2 MU_NODES - 2`.
+fn mu_nodes() -> [(f32, f32); MU_NODES] {
+    let n = MU_NODES;
+    core::array::from_fn(|i| {
+        // Newton on `P_n` from Tricomi's initial guess, in f64.
+        let mut x = (core::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 1.0;
+        for _ in 0..64 {
+            let (mut p0, mut p1) = (1.0, x);
+            for k in 2..=n {
+                let k = k as f64;
+                (p0, p1) = (p1, ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k);
+            }
+            dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+            let dx = p1 / dp;
+            x -= dx;
+            if dx.abs() < 1e-15 {
+                break;
+            }
+        }
+        let w = 2.0 / ((1.0 - x * x) * dp * dp);
+        // [-1, 1] -> [0, 1]: μ = (x + 1) / 2, dμ = dx / 2.
+        let mu = 0.5 * (x + 1.0);
+        (mu as f32, (w * mu) as f32)
+    })
 }
 
 /// Radical inverse in base 2 (van der Corput).
@@ -173,10 +220,8 @@ impl ForwardModel {
         ]);
         let components = alphas.len() + 1; // + the cosine density
         let m = SAMPLES_PER_COMPONENT;
-        let mut nodes = Vec::with_capacity(MU_STRATA * components * m);
-        for s in 0..MU_STRATA {
-            // Midpoint of stratum s of the cosine-weighted measure: μ² uniform.
-            let mu = (((s as f32) + 0.5) / MU_STRATA as f32).sqrt();
+        let mut nodes = Vec::with_capacity(MU_NODES * components * m);
+        for (mu, w_mu) in mu_nodes() {
             let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
             let density = |wi: Vec3| -> f32 {
                 let h = (wo + wi).normalize_or(Vec3::Z);
@@ -188,12 +233,16 @@ impl ForwardModel {
             };
             for c in 0..components {
                 for j in 0..m {
-                    // Hammersley points: stratified in one coordinate, van der Corput in the other.
-                    let u = Vec2::new((j as f32 + 0.5) / m as f32, radical_inverse2(j as u32));
+                    // Hammersley points: the azimuth stratified over half a turn (the mirror
+                    // symmetry above), the other coordinate van der Corput, shifted by half a
+                    // step so that its `m` values are the midpoints of `m` equal strata (unshifted,
+                    // they are their left ends: a left-endpoint rule, which read up to 1.5% high).
+                    let azimuth = 0.5 * (j as f32 + 0.5) / m as f32;
+                    let v = radical_inverse2(j as u32) + 0.5 / m as f32;
                     let wi = if c < alphas.len() {
-                        microfacet::ggx_sample(wo, alphas[c], u)
+                        microfacet::ggx_sample(wo, alphas[c], Vec2::new(azimuth, v))
                     } else {
-                        sampling::cosine_hemisphere(u)
+                        sampling::cosine_hemisphere(Vec2::new(v, azimuth))
                     };
                     if !(wi.z > 1e-6 && wi.is_finite()) {
                         continue;
@@ -205,7 +254,7 @@ impl ForwardModel {
                     nodes.push(Node {
                         wo,
                         wi,
-                        weight: wi.z / p / MU_STRATA as f32,
+                        weight: wi.z / p * w_mu,
                     });
                 }
             }
@@ -253,12 +302,11 @@ impl ForwardModel {
             // outgoing directions need the quadrature: the same cosine-weighted strata.
             Gloss::Excluded => {
                 let mut acc = Vec3::ZERO;
-                for s in 0..MU_STRATA {
-                    let mu = (((s as f32) + 0.5) / MU_STRATA as f32).sqrt();
+                for (mu, w) in mu_nodes() {
                     let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-                    acc += bsdf.diffuse_albedo(wo);
+                    acc += bsdf.diffuse_albedo(wo) * w;
                 }
-                acc / MU_STRATA as f32
+                acc
             }
         }
     }
