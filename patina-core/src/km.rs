@@ -229,6 +229,43 @@ fn layer_rt4(k_plus_s: F4, s: F4, beta: F4, d: f32) -> (F4, F4) {
     (r, t)
 }
 
+/// [`layer_rt4`] for one channel at four thicknesses (shading points) at once: the same
+/// operations lane by lane, so each lane has the bits [`Km::optics`] gives its thickness.
+#[inline(always)]
+fn layer_rt4_lanes(k_plus_s: F4, s: F4, beta: F4, d: F4) -> (F4, F4) {
+    let x = beta * d;
+    let (e, em1) = x.exp_neg();
+    let m = -em1 * (em1 + 2.0);
+    let c = F4::splat(1.0) - m * 0.5;
+    let num = beta * 2.0;
+    if x.lt_mask(SERIES_BELOW) == 0 {
+        let inv = F4::splat(1.0) / (k_plus_s * m + c * num);
+        return (s * m * inv, e * num * inv);
+    }
+    let recip_d = F4::splat(1.0) / d; // +inf at d = 0
+    let series = F4::splat(1.0) - x + x * x * (2.0 / 3.0);
+    let num = x.select_lt(SERIES_BELOW, recip_d, num);
+    let den = x.select_lt(SERIES_BELOW, series, m);
+    let inv = F4::splat(1.0) / (k_plus_s * den + c * num);
+    let r = s * den * inv;
+    let t = num.select_lt(f32::INFINITY, e * num * inv, e);
+    (r, t)
+}
+
+impl<S: Spectrum> Km<S> {
+    /// Channel `c`'s `(R, T)` of layers of this material at four thicknesses `d` (finite,
+    /// `>= 0`): lane `i` is channel `c` of [`Km::optics`]`(d[i])`, bit for bit.
+    #[inline(always)]
+    pub(crate) fn channel_rt_lanes(&self, c: usize, d: F4) -> (F4, F4) {
+        layer_rt4_lanes(
+            F4::splat(self.k_plus_s.channel(c)),
+            F4::splat(self.s.channel(c)),
+            F4::splat(self.beta.channel(c)),
+            d,
+        )
+    }
+}
+
 /// `β = sqrt(K) sqrt(K + 2S)` of four channels (the product overflows f32 above ~1e19).
 #[inline(always)]
 fn beta4(k: F4, s: F4) -> F4 {

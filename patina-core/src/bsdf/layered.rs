@@ -32,7 +32,7 @@ pub(super) struct AlbedoRef<'a> {
 
 impl AlbedoRef<'_> {
     #[inline(always)]
-    fn at(&self, loc: (usize, f32)) -> f32 {
+    pub(super) fn at(&self, loc: (usize, f32)) -> f32 {
         if self.mix <= 0.0 {
             self.exposed.at(loc)
         } else if self.mix >= 1.0 {
@@ -136,6 +136,114 @@ impl<S: Spectrum> fmt::Debug for LayeredBsdf<'_, S> {
     }
 }
 
+/// Where the couplings write a shading point's lobes, escapes, exit and diffuse term: the
+/// scalar [`LayeredBsdf`], or one lane of the lane-wise BSDF (`lanes.rs`). `slot` names the
+/// lobe's interface (`0..MAX_LAYERS`, bottom first) or the metal (`MAX_LAYERS`); lobes and
+/// escapes arrive top interface first, then down the stack, the metal last.
+pub(super) trait Fill<'a, S: Spectrum> {
+    /// The material being instantiated.
+    fn material(&self) -> &'a LayeredMaterial<S>;
+    /// Adds a lobe (dropped unless `weight_mean > 0`).
+    fn push(&mut self, slot: usize, lobe: ActiveLobe<'a, S>);
+    /// Adds a buried lobe's escape (dropped unless its weight's mean is `> 0`).
+    fn push_escape(&mut self, slot: usize, e: Escape<'a, S>);
+    /// The top interface is layer `t`, present by `w` (Physical).
+    fn set_exit(&mut self, t: usize, w: f32);
+    /// The diffuse coefficient and the diffuse term's albedo factor.
+    fn set_diffuse(&mut self, diffuse: S, albedo: S);
+
+    /// The metal's lobe with this weight, Fresnel blend, roughness and coupling.
+    fn metal_lobe(
+        &self,
+        m: &'a MetalData<S>,
+        weight: S,
+        mix: f32,
+        alpha: f32,
+        coupled: bool,
+    ) -> ActiveLobe<'a, S> {
+        ActiveLobe {
+            shape: Shape::Ggx(alpha),
+            fresnel: &m.fresnel,
+            weight,
+            weight_mean: weight.mean(),
+            coupled,
+            albedo: AlbedoRef {
+                exposed: &m.e_mean_exp,
+                buried: &m.e_mean_bur,
+                mix,
+            },
+        }
+    }
+
+    /// No layer present: the substrate alone, identical for every coupling model.
+    fn bare_substrate(&mut self) {
+        let mat = self.material();
+        match &mat.substrate {
+            SubstrateData::Diffuse(albedo) => {
+                self.set_diffuse(albedo.scale(FRAC_1_PI), *albedo);
+            }
+            SubstrateData::Conductor(m) => {
+                let lobe = self.metal_lobe(m, S::splat(1.0), 0.0, m.alpha, false);
+                self.push(MAX_LAYERS, lobe);
+            }
+        }
+    }
+
+    /// The top interface's lobe, layer `t` present by `wt`.
+    fn top_lobe(&mut self, t: usize, wt: f32) {
+        let mat = self.material();
+        let l = &mat.layers[t];
+        self.push(
+            t,
+            ActiveLobe {
+                shape: l.shape,
+                fresnel: &l.fresnel,
+                weight: S::splat(wt),
+                weight_mean: wt,
+                coupled: false,
+                albedo: AlbedoRef {
+                    exposed: &l.e_exp,
+                    buried: &l.e_bur,
+                    mix: 0.0,
+                },
+            },
+        );
+    }
+}
+
+impl<'a, S: Spectrum> Fill<'a, S> for LayeredBsdf<'a, S> {
+    #[inline(always)]
+    fn material(&self) -> &'a LayeredMaterial<S> {
+        self.material
+    }
+
+    fn push(&mut self, _slot: usize, lobe: ActiveLobe<'a, S>) {
+        if lobe.weight_mean > 0.0 && self.count < MAX_LOBES {
+            self.lobes[self.count] = MaybeUninit::new(lobe);
+            self.count += 1;
+        }
+    }
+
+    fn push_escape(&mut self, _slot: usize, e: Escape<'a, S>) {
+        if e.weight.mean() > 0.0 && self.escape_count < MAX_LAYERS {
+            self.escapes[self.escape_count] = MaybeUninit::new(e);
+            self.escape_count += 1;
+        }
+    }
+
+    #[inline(always)]
+    fn set_exit(&mut self, t: usize, w: f32) {
+        self.exit_w = w;
+        self.exit_table = &self.material.layers[t].e_exp;
+    }
+
+    #[inline(always)]
+    fn set_diffuse(&mut self, diffuse: S, albedo: S) {
+        self.diffuse = diffuse;
+        self.diffuse_albedo = albedo;
+    }
+}
+
 impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
     /// A BSDF of `material` with no lobes, no escapes and no diffuse term, for `at()` to fill.
     #[inline(always)]
@@ -183,74 +291,6 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
         let n = self.escape_count.min(MAX_LAYERS);
         // SAFETY: as in `lobes`, with `push_escape` the only writer.
         unsafe { core::slice::from_raw_parts(self.escapes.as_ptr().cast(), n) }
-    }
-
-    pub(super) fn push(&mut self, lobe: ActiveLobe<'a, S>) {
-        if lobe.weight_mean > 0.0 && self.count < MAX_LOBES {
-            self.lobes[self.count] = MaybeUninit::new(lobe);
-            self.count += 1;
-        }
-    }
-
-    pub(super) fn metal_lobe(
-        &self,
-        m: &'a MetalData<S>,
-        weight: S,
-        mix: f32,
-        alpha: f32,
-        coupled: bool,
-    ) -> ActiveLobe<'a, S> {
-        ActiveLobe {
-            shape: Shape::Ggx(alpha),
-            fresnel: &m.fresnel,
-            weight,
-            weight_mean: weight.mean(),
-            coupled,
-            albedo: AlbedoRef {
-                exposed: &m.e_mean_exp,
-                buried: &m.e_mean_bur,
-                mix,
-            },
-        }
-    }
-
-    /// No layer present: the substrate alone, identical for every coupling model.
-    pub(super) fn bare_substrate(&mut self) {
-        let mat = self.material;
-        match &mat.substrate {
-            SubstrateData::Diffuse(albedo) => {
-                self.diffuse = albedo.scale(FRAC_1_PI);
-                self.diffuse_albedo = *albedo;
-            }
-            SubstrateData::Conductor(m) => {
-                let lobe = self.metal_lobe(m, S::splat(1.0), 0.0, m.alpha, false);
-                self.push(lobe);
-            }
-        }
-    }
-
-    pub(super) fn top_lobe(&mut self, t: usize, wt: f32) {
-        let mat = self.material;
-        let l = &mat.layers[t];
-        self.push(ActiveLobe {
-            shape: l.shape,
-            fresnel: &l.fresnel,
-            weight: S::splat(wt),
-            weight_mean: wt,
-            coupled: false,
-            albedo: AlbedoRef {
-                exposed: &l.e_exp,
-                buried: &l.e_bur,
-                mix: 0.0,
-            },
-        });
-    }
-
-    pub(super) fn push_escape(&mut self, e: Escape<'a, S>) {
-        if e.weight.mean() > 0.0 && self.escape_count < MAX_LAYERS {
-            self.escapes[self.escape_count] = MaybeUninit::new(e);
-            self.escape_count += 1;
-        }
     }
 
     /// `x(μ) = 1 - w E_t(μ)`: the top interface's transmission factor (1 outside Physical).

@@ -16,7 +16,9 @@ use crate::spectrum::Spectrum;
 
 use super::albedo::{integrate, Table};
 use super::fresnel;
-use super::layered::{FilmPoint, LayeredBsdf};
+use super::coupling::dh96::Classical;
+use super::coupling::physical::Physical;
+use super::layered::{Fill, FilmPoint, LayeredBsdf};
 use super::lobes::{LobeFresnel, Shape};
 use super::microfacet::ALPHA_MIN;
 use super::phong::PHONG_MAX;

@@ -73,6 +73,7 @@ mod classic;
 pub mod coupling;
 pub mod export;
 pub mod fresnel;
+pub mod lanes;
 mod layered;
 mod lobes;
 mod material;
@@ -87,6 +88,7 @@ use crate::km::{Km, KmError};
 use crate::spectrum::Spectrum;
 
 pub use classic::{ClassicLobe, ClassicShading};
+pub use lanes::{F32s, LanesBsdf, LanesSample, Vec3s, LANES};
 pub use layered::LayeredBsdf;
 pub use material::LayeredMaterial;
 

@@ -24,7 +24,7 @@ use core::f32::consts::FRAC_1_PI;
 use crate::km::Optics;
 use crate::spectrum::Spectrum;
 
-use crate::bsdf::layered::{ActiveLobe, AlbedoRef, LayeredBsdf};
+use crate::bsdf::layered::{ActiveLobe, AlbedoRef, Fill};
 use crate::bsdf::lobes::Shape;
 use crate::bsdf::material::SubstrateData;
 use crate::bsdf::{SpecularCoupling, MAX_LAYERS};
@@ -35,17 +35,18 @@ pub(super) fn buried_shape(shape: Shape, _ratio: f32) -> Shape {
     shape
 }
 
-impl<S: Spectrum> LayeredBsdf<'_, S> {
+/// The three historical models, for any [`Fill`] (the scalar BSDF or a lane of the lane-wise one).
+pub(in crate::bsdf) trait Classical<'a, S: Spectrum>: Fill<'a, S> {
     /// Fills in the lobes and the diffuse term of one of the three historical models, for top
     /// layer `t`, presences `w` and the layers' KM optics.
     #[inline(always)]
-    pub(in crate::bsdf) fn classical(
+    fn classical(
         &mut self,
         t: usize,
         w: &[f32; MAX_LAYERS],
         optics: &[Optics<S>; MAX_LAYERS],
     ) {
-        let mat = self.material;
+        let mat = self.material();
         let coupling = mat.coupling;
         self.top_lobe(t, w[t]);
         let adjust = |shape: Shape, ratio: f32| -> Shape {
@@ -62,7 +63,7 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                 let t2 = above.t.mul(above.t);
                 let ratio = t2.mean();
                 if ratio > 1e-12 {
-                    self.push(ActiveLobe {
+                    self.push(j, ActiveLobe {
                         shape: adjust(l.shape, ratio),
                         fresnel: &l.fresnel,
                         weight: t2.scale(w[j]),
@@ -88,13 +89,15 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                         unreachable!("adjust keeps the lobe kind")
                     };
                     let lobe = self.metal_lobe(m, t2, 0.0, a, false);
-                    self.push(lobe);
+                    self.push(MAX_LAYERS, lobe);
                 }
                 (m.mean_exp, t2.mul(m.mean_exp))
             }
         };
         let r = Optics::stack(Optics::opaque(sub_r), optics[..=t].iter().copied()).r;
-        self.diffuse_albedo = r.sub(first_order).map(|v| v.max(0.0));
-        self.diffuse = self.diffuse_albedo.scale(FRAC_1_PI);
+        let albedo = r.sub(first_order).map(|v| v.max(0.0));
+        self.set_diffuse(albedo.scale(FRAC_1_PI), albedo);
     }
 }
+
+impl<'a, S: Spectrum, F: Fill<'a, S>> Classical<'a, S> for F {}

@@ -72,7 +72,7 @@ use crate::km::{over4, Optics, Optics4};
 use crate::math::F4;
 use crate::spectrum::Spectrum;
 
-use crate::bsdf::layered::{ActiveLobe, AlbedoRef, Escape, EscapeTables, LayeredBsdf};
+use crate::bsdf::layered::{ActiveLobe, AlbedoRef, Escape, EscapeTables, Fill};
 use crate::bsdf::material::SubstrateData;
 use crate::bsdf::MAX_LAYERS;
 
@@ -135,21 +135,21 @@ fn bilinear<T: Spectrum>(a: T, b: T, c: T, d: T, wa: f32, wt: f32) -> T {
         .add(d.scale(wa * wt))
 }
 
-impl<S: Spectrum> LayeredBsdf<'_, S> {
+/// The Physical model, for any [`Fill`] (the scalar BSDF or a lane of the lane-wise one).
+pub(in crate::bsdf) trait Physical<'a, S: Spectrum>: Fill<'a, S> {
     /// Fills in the lobes, escapes and diffuse term of the Physical model, for top layer `t`,
     /// presences `w` and the layers' KM optics.
     #[inline(always)]
-    pub(in crate::bsdf) fn physical(
+    fn physical(
         &mut self,
         t: usize,
         w: &[f32; MAX_LAYERS],
         optics: &[Optics<S>; MAX_LAYERS],
     ) {
-        let mat = self.material;
+        let mat = self.material();
         let wt = w[t];
         self.top_lobe(t, wt);
-        self.exit_w = wt;
-        self.exit_table = &mat.layers[t].e_exp;
+        self.set_exit(t, wt);
         let top = &mat.layers[t];
         let e_bar = wt * top.mean_exp;
         let k2 = wt * top.k2;
@@ -176,7 +176,7 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                 let r = e_hemi.max(c).min(1.0);
                 let p2 = p.mul(p);
                 let weight = p2.scale(wj);
-                self.push(ActiveLobe {
+                self.push(j, ActiveLobe {
                     shape: l.shape,
                     fresnel: &l.fresnel,
                     weight,
@@ -194,7 +194,7 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                 let (g, gx) = (dot(m), dot(m) - wt * dot(mx));
                 s_mean = s_mean.add(weight.scale(g));
                 s_mean_x = s_mean_x.add(weight.scale(gx));
-                self.push_escape(Escape {
+                self.push_escape(j, Escape {
                     weight,
                     coef,
                     tables: EscapeTables::Scalar(&l.esc_tab[t]),
@@ -216,7 +216,7 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                 let wa = w[0];
                 let p2 = p.mul(p);
                 let lobe = self.metal_lobe(m, p2, wa, m.alpha, true);
-                self.push(lobe);
+                self.push(MAX_LAYERS, lobe);
                 let coef = escape_coef(wa, wt);
                 let [mm, mx] = m.esc_mean[t];
                 let dot = |v: [S; 4]| {
@@ -230,7 +230,7 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
                 s_mean = s_mean.add(p2.mul(g));
                 s_mean_x = s_mean_x.add(p2.mul(gx));
                 let [xe, xb] = &m.exit_tab[t];
-                self.push_escape(Escape {
+                self.push_escape(MAX_LAYERS, Escape {
                     weight: p2,
                     coef,
                     tables: EscapeTables::Spectral([&m.e_exp, &m.e_bur, xe, xb]),
@@ -283,7 +283,11 @@ impl<S: Spectrum> LayeredBsdf<'_, S> {
             .map(|v| v.clamp(0.0, 1.0));
         // ∫ y(μ) cos θ dω / π with y = x (1 - S): exact for the interpolated tables.
         let norm = S::splat(1.0 - e_bar).sub(s_mean_x);
-        self.diffuse_albedo = d;
-        self.diffuse = d.zip_map(norm, |d, n| if n > 1e-6 { d / (PI * n) } else { 0.0 });
+        self.set_diffuse(
+            d.zip_map(norm, |d, n| if n > 1e-6 { d / (PI * n) } else { 0.0 }),
+            d,
+        );
     }
 }
+
+impl<'a, S: Spectrum, F: Fill<'a, S>> Physical<'a, S> for F {}

@@ -1,0 +1,681 @@
+//! The layered BSDF over [`LANES`] shading points at once, for hosts that batch their hits
+//! (wavefront CPU renderers, array APIs): [`LayeredMaterial::at_lanes`], then
+//! [`LanesBsdf::eval`], [`LanesBsdf::pdf`] and [`LanesBsdf::sample`], structure of arrays in
+//! and out ([`F32s`] per scalar, [`Vec3s`] per direction or RGB value).
+//!
+//! # Contract
+//!
+//! One batch is one [`LayeredMaterial`] in linear RGB (`LayeredMaterial<Vec3>`) with a
+//! thickness per layer *per lane* and directions and random numbers per lane: a renderer sorts
+//! its hits by material (it already knows the material of each hit) and fills the lanes of a
+//! batch with hits of one material; a partial batch repeats any valid lane (or passes
+//! directions below the horizon, which give 0 and `None` at no risk). Every lane gives what the
+//! scalar calls give for its inputs — [`LayeredMaterial::at`] with that lane's thicknesses,
+//! then [`LayeredBsdf::eval`], [`LayeredBsdf::pdf`], [`LayeredBsdf::sample`] — **bit for bit**
+//! (the same IEEE operations in the same order; `tests/lanes.rs` checks it on random inputs
+//! against the scalar path), so a host may mix the two freely and stays deterministic.
+//!
+//! # How
+//!
+//! The material is fixed for the batch, so every decision that depends only on it (the
+//! coupling, the substrate, the number of layers, each interface's lobe kind and Fresnel form)
+//! is taken once per batch instead of once per point. The points differ in which layers are
+//! present, hence in their top interface and in which lobes are active: each lobe has a fixed
+//! *slot* (its interface, bottom first, and the metal last) holding its weight, roughness and
+//! Fresnel blend in every lane, zero where that lane does not have it; slots are visited in the
+//! scalar order (top interface first, down the stack, the metal last) and an inactive slot
+//! adds nothing, so sums and the lobe choice of `sample` come out exactly as in the scalar
+//! BSDF. The Kubelka-Munk layers and the optical presences of `at_lanes` run four lanes per
+//! SIMD register; the couplings run per lane through the very code of the scalar
+//! [`LayeredMaterial::at`] (module [`super::coupling`]), writing into the slots.
+//!
+//! A material with a thin film ([`LayeredMaterial::with_thin_film`]) is not done lane-wise:
+//! `at_lanes` then keeps one scalar [`LayeredBsdf`] per lane and every call goes through the
+//! scalar path lane by lane (the same results; no faster).
+//!
+//! Nothing allocates; a [`LanesBsdf`] lives on the stack (a few KiB).
+
+use core::f32::consts::FRAC_1_PI;
+use glam::{Vec2, Vec3};
+
+use crate::km::Optics;
+use crate::math::F4;
+use crate::spectrum::Spectrum;
+
+use super::albedo::locate;
+use super::coupling::dh96::Classical;
+use super::coupling::physical::Physical;
+use super::layered::{unit, ActiveLobe, AlbedoRef, Escape, Fill, LayeredBsdf};
+use super::lobes::{LobeFresnel, Shape};
+use super::material::{LayeredMaterial, SubstrateData};
+use super::{sampling, BsdfSample, SpecularCoupling, MAX_LAYERS, MAX_LOBES};
+
+/// Shading points per batch.
+pub const LANES: usize = 8;
+
+/// One `f32` per lane.
+pub type F32s = [f32; LANES];
+
+/// One 3-vector per lane, as three arrays: a direction (`x`, `y`, `z`, local shading frame) or
+/// an RGB value (`x` red, `y` green, `z` blue).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vec3s {
+    /// First components.
+    pub x: F32s,
+    /// Second components.
+    pub y: F32s,
+    /// Third components.
+    pub z: F32s,
+}
+
+impl Vec3s {
+    /// All lanes zero.
+    pub const ZERO: Vec3s = Vec3s {
+        x: [0.0; LANES],
+        y: [0.0; LANES],
+        z: [0.0; LANES],
+    };
+
+    /// `v` in every lane.
+    #[inline]
+    #[must_use]
+    pub fn splat(v: Vec3) -> Self {
+        Vec3s {
+            x: [v.x; LANES],
+            y: [v.y; LANES],
+            z: [v.z; LANES],
+        }
+    }
+
+    /// Lane `l` is `f(l)`.
+    #[inline]
+    #[must_use]
+    pub fn from_fn(mut f: impl FnMut(usize) -> Vec3) -> Self {
+        let mut out = Vec3s::ZERO;
+        for l in 0..LANES {
+            out.set(l, f(l));
+        }
+        out
+    }
+
+    /// Lane `l` (panics if `l >= LANES`).
+    #[inline(always)]
+    #[must_use]
+    pub fn get(&self, l: usize) -> Vec3 {
+        Vec3::new(self.x[l], self.y[l], self.z[l])
+    }
+
+    /// Sets lane `l` (panics if `l >= LANES`).
+    #[inline(always)]
+    pub fn set(&mut self, l: usize, v: Vec3) {
+        self.x[l] = v.x;
+        self.y[l] = v.y;
+        self.z[l] = v.z;
+    }
+}
+
+/// What [`LanesBsdf::sample`] draws in every lane: where `valid[l]`, lane `l` holds the
+/// [`BsdfSample`] that [`LayeredBsdf::sample`] returns; elsewhere (it returns `None`) zeros.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LanesSample {
+    /// Whether the lane drew a direction.
+    pub valid: [bool; LANES],
+    /// The sampled incident directions (unit length where valid).
+    pub wi: Vec3s,
+    /// `eval(wo, wi)`.
+    pub f: Vec3s,
+    /// `pdf(wo, wi)` (solid angle), `> 0` where valid.
+    pub pdf: F32s,
+    /// `f cos θi / pdf`, the Monte Carlo weight.
+    pub weight: Vec3s,
+}
+
+impl LanesSample {
+    /// Lane `l` as the scalar API returns it.
+    #[inline]
+    #[must_use]
+    pub fn lane(&self, l: usize) -> Option<BsdfSample<Vec3>> {
+        self.valid[l].then(|| BsdfSample {
+            wi: self.wi.get(l),
+            f: self.f.get(l),
+            pdf: self.pdf[l],
+            weight: self.weight.get(l),
+        })
+    }
+}
+
+/// A lobe slot: one interface (or the metal) in every lane; `weight_mean` 0 where inactive.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    weight_mean: F32s,
+    weight: Vec3s,
+    /// GGX roughness or Phong exponent (the kind is the material's).
+    param: F32s,
+    /// The Fresnel and albedo blend towards the buried form.
+    mix: F32s,
+    coupled: [bool; LANES],
+}
+
+/// A buried lobe's escape (Physical) in every lane.
+#[derive(Clone, Copy, Debug)]
+struct EscapeSlot {
+    active: [bool; LANES],
+    weight: Vec3s,
+    coef: [[f32; 4]; LANES],
+}
+
+const EMPTY_SLOT: Slot = Slot {
+    weight_mean: [0.0; LANES],
+    weight: Vec3s::ZERO,
+    param: [0.0; LANES],
+    mix: [0.0; LANES],
+    coupled: [false; LANES],
+};
+
+const EMPTY_ESCAPE: EscapeSlot = EscapeSlot {
+    active: [false; LANES],
+    weight: Vec3s::ZERO,
+    coef: [[0.0; 4]; LANES],
+};
+
+/// The lane-wise BSDF proper (a material without a thin film).
+#[derive(Clone, Copy, Debug)]
+struct Points<'a> {
+    material: &'a LayeredMaterial<Vec3>,
+    /// Slot `j < MAX_LAYERS` is interface `j`, slot `MAX_LAYERS` the metal.
+    slots: [Slot; MAX_LOBES],
+    escapes: [EscapeSlot; MAX_LOBES],
+    /// The slots in scalar order (top interface first, the metal last), `order_len` of them.
+    order: [usize; MAX_LOBES],
+    order_len: usize,
+    /// Bit `k`: slot `k` is active in some lane.
+    used: u32,
+    /// Escapes per lane.
+    escape_count: [u8; LANES],
+    /// The top layer per lane (read where `exit_w > 0` or there are escapes).
+    top: [usize; LANES],
+    exit_w: F32s,
+    diffuse: Vec3s,
+    diffuse_albedo: Vec3s,
+}
+
+/// The BSDF at [`LANES`] shading points of one material. See the [module documentation](self).
+#[derive(Clone, Copy, Debug)]
+pub struct LanesBsdf<'a> {
+    inner: Inner<'a>,
+}
+
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug)]
+enum Inner<'a> {
+    Lanes(Points<'a>),
+    /// A material with a thin film: the scalar BSDF per lane.
+    Scalar([LayeredBsdf<'a, Vec3>; LANES]),
+}
+
+/// One lane of [`Points`] as the couplings' [`Fill`].
+struct LaneFill<'b, 'a> {
+    p: &'b mut Points<'a>,
+    l: usize,
+}
+
+impl<'a> Fill<'a, Vec3> for LaneFill<'_, 'a> {
+    #[inline(always)]
+    fn material(&self) -> &'a LayeredMaterial<Vec3> {
+        self.p.material
+    }
+
+    #[inline(always)]
+    fn push(&mut self, slot: usize, lobe: ActiveLobe<'a, Vec3>) {
+        if lobe.weight_mean > 0.0 {
+            let (s, l) = (&mut self.p.slots[slot], self.l);
+            s.weight_mean[l] = lobe.weight_mean;
+            s.weight.set(l, lobe.weight);
+            s.param[l] = match lobe.shape {
+                Shape::Ggx(a) => a,
+                Shape::Phong(e) => e,
+            };
+            s.mix[l] = lobe.albedo.mix;
+            s.coupled[l] = lobe.coupled;
+            self.p.used |= 1 << slot;
+        }
+    }
+
+    #[inline(always)]
+    fn push_escape(&mut self, slot: usize, e: Escape<'a, Vec3>) {
+        if e.weight.mean() > 0.0 {
+            let (s, l) = (&mut self.p.escapes[slot], self.l);
+            s.active[l] = true;
+            s.weight.set(l, e.weight);
+            s.coef[l] = e.coef;
+            self.p.escape_count[l] += 1;
+        }
+    }
+
+    #[inline(always)]
+    fn set_exit(&mut self, t: usize, w: f32) {
+        self.p.exit_w[self.l] = w;
+        self.p.top[self.l] = t;
+    }
+
+    #[inline(always)]
+    fn set_diffuse(&mut self, diffuse: Vec3, albedo: Vec3) {
+        self.p.diffuse.set(self.l, diffuse);
+        self.p.diffuse_albedo.set(self.l, albedo);
+    }
+}
+
+impl LayeredMaterial<Vec3> {
+    /// The BSDF at [`LANES`] shading points: `thickness[i][l]` is layer `i`'s thickness (µm,
+    /// **bottom first**) at lane `l`. Lane `l` is [`LayeredMaterial::at`] of
+    /// `[thickness[0][l], thickness[1][l], ..]`, with the same rules (entries past the layers
+    /// ignored; NaN, negative and infinite thicknesses taken as 0). See [`super::lanes`].
+    #[must_use]
+    pub fn at_lanes(&self, thickness: &[F32s; MAX_LAYERS]) -> LanesBsdf<'_> {
+        if self.film.is_some() {
+            return LanesBsdf {
+                inner: Inner::Scalar(core::array::from_fn(|l| {
+                    self.at(&core::array::from_fn::<f32, MAX_LAYERS, _>(|i| {
+                        thickness[i][l]
+                    }))
+                })),
+            };
+        }
+        let count = self.count;
+        // Thicknesses as `at` sanitises them, and bit `i` of `present[l]` is `d > 0`.
+        let mut d = [[0.0f32; LANES]; MAX_LAYERS];
+        let mut present = [0u32; LANES];
+        for i in 0..count {
+            for l in 0..LANES {
+                let a = thickness[i][l];
+                let keep = 0.0 < a && a < f32::INFINITY;
+                d[i][l] = if keep { a } else { 0.0 };
+                present[l] |= u32::from(keep) << i;
+            }
+        }
+        // Presences `w = -(e^(-d/d_q) - 1)` and the layers' optics, four lanes per register
+        // (the operations of `presence` and `Km::optics`, lane by lane).
+        let mut w = [[0.0f32; LANES]; MAX_LAYERS];
+        let mut rt = [[[[0.0f32; LANES]; 3]; 2]; MAX_LAYERS];
+        for i in 0..MAX_LAYERS {
+            for h in 0..LANES / 4 {
+                let di = F4::new(core::array::from_fn(|k| d[i][4 * h + k]));
+                let (_, em1) = (di / F4::splat(self.d_quarters[i])).exp_neg();
+                w[i][4 * h..4 * h + 4].copy_from_slice(&(-em1).to_array());
+                if i < count {
+                    for c in 0..3 {
+                        let (r, t) = self.layers[i].km.channel_rt_lanes(c, di);
+                        rt[i][0][c][4 * h..4 * h + 4].copy_from_slice(&r.to_array());
+                        rt[i][1][c][4 * h..4 * h + 4].copy_from_slice(&t.to_array());
+                    }
+                }
+            }
+        }
+        let mut p = Points {
+            material: self,
+            slots: [EMPTY_SLOT; MAX_LOBES],
+            escapes: [EMPTY_ESCAPE; MAX_LOBES],
+            order: [0; MAX_LOBES],
+            order_len: 0,
+            used: 0,
+            escape_count: [0; LANES],
+            top: [0; LANES],
+            exit_w: [0.0; LANES],
+            diffuse: Vec3s::ZERO,
+            diffuse_albedo: Vec3s::ZERO,
+        };
+        for j in (0..count).rev() {
+            p.order[p.order_len] = j;
+            p.order_len += 1;
+        }
+        if matches!(self.substrate, SubstrateData::Conductor(_)) {
+            p.order[p.order_len] = MAX_LAYERS;
+            p.order_len += 1;
+        }
+        let physical = self.coupling == SpecularCoupling::Physical;
+        for l in 0..LANES {
+            let mut fill = LaneFill { p: &mut p, l };
+            if present[l] == 0 {
+                fill.bare_substrate();
+                continue;
+            }
+            let t = (u32::BITS - 1 - present[l].leading_zeros()) as usize;
+            let wl: [f32; MAX_LAYERS] = core::array::from_fn(|i| w[i][l]);
+            let mut optics = [Optics::<Vec3>::clear(); MAX_LAYERS];
+            for (i, o) in optics.iter_mut().enumerate().take(t + 1) {
+                let [r, tr] = &rt[i];
+                let r = Vec3::new(r[0][l], r[1][l], r[2][l]);
+                *o = Optics {
+                    r,
+                    r_below: r,
+                    t: Vec3::new(tr[0][l], tr[1][l], tr[2][l]),
+                };
+            }
+            if physical {
+                fill.physical(t, &wl, &optics);
+            } else {
+                fill.classical(t, &wl, &optics);
+            }
+        }
+        LanesBsdf {
+            inner: Inner::Lanes(p),
+        }
+    }
+}
+
+impl<'a> Points<'a> {
+    /// The slots in scalar order that some lane uses.
+    #[inline(always)]
+    fn used_slots(&self) -> impl Iterator<Item = usize> + '_ {
+        self.order[..self.order_len]
+            .iter()
+            .copied()
+            .filter(|&k| self.used & (1 << k) != 0)
+    }
+
+    /// Slot `k`'s lobe shape at lane `l`.
+    #[inline(always)]
+    fn shape(&self, k: usize, l: usize) -> Shape {
+        let p = self.slots[k].param[l];
+        if k < MAX_LAYERS {
+            match self.material.layers[k].shape {
+                Shape::Ggx(_) => Shape::Ggx(p),
+                Shape::Phong(_) => Shape::Phong(p),
+            }
+        } else {
+            Shape::Ggx(p)
+        }
+    }
+
+    /// Slot `k`'s Fresnel term and albedo tables.
+    #[inline(always)]
+    fn fresnel(&self, k: usize) -> &'a LobeFresnel<Vec3> {
+        if k < MAX_LAYERS {
+            &self.material.layers[k].fresnel
+        } else {
+            match &self.material.substrate {
+                SubstrateData::Conductor(m) => &m.fresnel,
+                SubstrateData::Diffuse(_) => unreachable!("the metal slot needs a conductor"),
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn albedo(&self, k: usize, mix: f32) -> AlbedoRef<'a> {
+        if k < MAX_LAYERS {
+            let l = &self.material.layers[k];
+            AlbedoRef {
+                exposed: &l.e_exp,
+                buried: &l.e_bur,
+                mix,
+            }
+        } else {
+            match &self.material.substrate {
+                SubstrateData::Conductor(m) => AlbedoRef {
+                    exposed: &m.e_mean_exp,
+                    buried: &m.e_mean_bur,
+                    mix,
+                },
+                SubstrateData::Diffuse(_) => unreachable!("the metal slot needs a conductor"),
+            }
+        }
+    }
+
+    /// `(x(μ), y(μ))` at lane `l`, as [`LayeredBsdf`]'s `exits`.
+    #[inline(always)]
+    fn exits(&self, l: usize, mu: f32) -> (f32, Vec3) {
+        let exit_w = self.exit_w[l];
+        let n_esc = self.escape_count[l];
+        if !(exit_w > 0.0) && n_esc == 0 {
+            return (1.0, Vec3::splat(1.0));
+        }
+        let loc = locate(mu);
+        let x = if exit_w > 0.0 {
+            1.0 - exit_w * self.material.layers[self.top[l]].e_exp.at(loc)
+        } else {
+            1.0
+        };
+        if n_esc == 0 {
+            return (x, Vec3::splat(x));
+        }
+        let t = self.top[l];
+        let (i, f) = loc;
+        let mut s = <Vec3 as Spectrum>::zero();
+        for k in self.order[..self.order_len].iter().copied() {
+            let e = &self.escapes[k];
+            if !e.active[l] {
+                continue;
+            }
+            let coef = e.coef[l];
+            let g = if k < MAX_LAYERS {
+                let tab = self.material.layers[k].esc_tab[t].values();
+                let (a, b) = (F4::new(tab[i]), F4::new(tab[i + 1]));
+                let [v0, v1, v2, v3] = ((a + (b - a) * f) * F4::new(coef)).to_array();
+                Vec3::splat(((v0 + v1) + v2) + v3)
+            } else {
+                let SubstrateData::Conductor(m) = &self.material.substrate else {
+                    unreachable!("the metal slot needs a conductor")
+                };
+                let [xe, xb] = &m.exit_tab[t];
+                let tabs = [&m.e_exp, &m.e_bur, xe, xb];
+                let mut acc = F4::splat(0.0);
+                for (c, t) in coef.iter().zip(tabs) {
+                    if *c != 0.0 {
+                        let a = F4::load(&t.values()[i], 0);
+                        let b = F4::load(&t.values()[i + 1], 0);
+                        acc = acc + (a + (b - a) * f) * *c;
+                    }
+                }
+                let mut g = Vec3::ZERO;
+                acc.store(&mut g, 0);
+                g
+            };
+            s = Spectrum::add(s, Spectrum::mul(e.weight.get(l), g));
+        }
+        (x, Spectrum::map(s, |v| x * (1.0 - v).max(0.0)))
+    }
+
+    /// Lobe-selection weights at lane `l` by slot (diffuse last), and their sum.
+    #[inline(always)]
+    fn selection(&self, l: usize, wo: Vec3, (xo, yo): (f32, Vec3)) -> ([f32; MAX_LOBES + 1], f32) {
+        let loc = locate(wo.z);
+        let mut p = [0.0f32; MAX_LOBES + 1];
+        let mut total = 0.0;
+        for k in self.used_slots() {
+            let s = &self.slots[k];
+            let wm = s.weight_mean[l];
+            if wm > 0.0 {
+                let e = self.albedo(k, s.mix[l]).at(loc);
+                let v = wm * (e.max(0.0) + 1e-4) * if s.coupled[l] { xo } else { 1.0 };
+                p[k] = v;
+                total += v;
+            }
+        }
+        let vd = Spectrum::mul(yo, self.diffuse_albedo.get(l)).mean();
+        p[MAX_LOBES] = vd;
+        (p, total + vd)
+    }
+
+    /// Value and/or density at lane `l`, as [`LayeredBsdf`]'s `evaluate` (no film).
+    #[inline(always)]
+    fn evaluate<const F: bool, const P: bool>(
+        &self,
+        l: usize,
+        wo: Vec3,
+        wi: Vec3,
+        (xo, yo): (f32, Vec3),
+        probs: &([f32; MAX_LOBES + 1], f32),
+    ) -> (Vec3, f32) {
+        let h = (wo + wi).normalize_or(Vec3::Z);
+        let cos_d = wo.dot(h);
+        let keep = 1.0f32;
+        let (xi, yi) = if F {
+            self.exits(l, wi.z)
+        } else {
+            (1.0, Vec3::splat(1.0))
+        };
+        let mut f = <Vec3 as Spectrum>::zero();
+        let mut pdf = 0.0f32;
+        for k in self.used_slots() {
+            let s = &self.slots[k];
+            if !(s.weight_mean[l] > 0.0) {
+                continue;
+            }
+            let (v, pk) = self.shape(k, l).eval_pdf(wo, wi, h);
+            if F {
+                let c = if s.coupled[l] { xo * xi } else { 1.0 };
+                let fr = self.fresnel(k).eval_mix(cos_d, s.mix[l]);
+                f = Spectrum::add(
+                    f,
+                    Spectrum::scale(Spectrum::mul(s.weight.get(l), fr), v * c * keep),
+                );
+            }
+            if P {
+                pdf += probs.0[k] * pk;
+            }
+        }
+        if F {
+            let d = Spectrum::mul(Spectrum::mul(self.diffuse.get(l), yo), yi);
+            f = Spectrum::add(f, Spectrum::scale(d, keep));
+        }
+        if P {
+            pdf += probs.0[MAX_LOBES] * wi.z * FRAC_1_PI;
+            pdf /= probs.1;
+        }
+        (f, pdf)
+    }
+
+    #[inline(always)]
+    fn eval(&self, l: usize, wo: Vec3, wi: Vec3) -> Vec3 {
+        let (Some(wo), Some(wi)) = (unit(wo), unit(wi)) else {
+            return Vec3::ZERO;
+        };
+        let xo = self.exits(l, wo.z);
+        self.evaluate::<true, false>(l, wo, wi, xo, &([0.0; MAX_LOBES + 1], 1.0))
+            .0
+    }
+
+    #[inline(always)]
+    fn pdf(&self, l: usize, wo: Vec3, wi: Vec3) -> f32 {
+        let (Some(wo), Some(wi)) = (unit(wo), unit(wi)) else {
+            return 0.0;
+        };
+        let xo = self.exits(l, wo.z);
+        let probs = self.selection(l, wo, xo);
+        if !(probs.1 > 0.0) {
+            return 0.0;
+        }
+        self.evaluate::<false, true>(l, wo, wi, xo, &probs).1
+    }
+
+    #[inline(always)]
+    fn sample(&self, l: usize, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample<Vec3>> {
+        let wo = unit(wo)?;
+        let xo = self.exits(l, wo.z);
+        let probs = self.selection(l, wo, xo);
+        if !(probs.1 > 0.0) {
+            return None;
+        }
+        let target = u_lobe.clamp(0.0, 1.0) * probs.1;
+        // The scalar running sums with the inactive slots' exact zeros in between: the same
+        // sums, so the same choice (a zero-width bin never holds the target).
+        let mut acc = 0.0f32;
+        let mut chosen = MAX_LOBES;
+        for k in self.used_slots() {
+            if self.slots[k].weight_mean[l] > 0.0 {
+                acc += probs.0[k];
+                if chosen == MAX_LOBES && target < acc {
+                    chosen = k;
+                }
+            }
+        }
+        let wi = if chosen < MAX_LOBES {
+            self.shape(chosen, l).sample(wo, u)
+        } else {
+            sampling::cosine_hemisphere(u)
+        };
+        let wi = unit(wi)?;
+        let (f, pdf) = self.evaluate::<true, true>(l, wo, wi, xo, &probs);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            f,
+            pdf,
+            weight: Spectrum::scale(f, wi.z / pdf),
+        })
+    }
+}
+
+impl LanesBsdf<'_> {
+    /// `f(wo, wi)` per lane (no cosine factor), as [`LayeredBsdf::eval`].
+    #[inline]
+    #[must_use]
+    pub fn eval(&self, wo: &Vec3s, wi: &Vec3s) -> Vec3s {
+        let mut out = Vec3s::ZERO;
+        match &self.inner {
+            Inner::Lanes(p) => {
+                for l in 0..LANES {
+                    out.set(l, p.eval(l, wo.get(l), wi.get(l)));
+                }
+            }
+            Inner::Scalar(b) => {
+                for l in 0..LANES {
+                    out.set(l, b[l].eval(wo.get(l), wi.get(l)));
+                }
+            }
+        }
+        out
+    }
+
+    /// The density of [`Self::sample`] per lane, as [`LayeredBsdf::pdf`].
+    #[inline]
+    #[must_use]
+    pub fn pdf(&self, wo: &Vec3s, wi: &Vec3s) -> F32s {
+        let mut out = [0.0; LANES];
+        match &self.inner {
+            Inner::Lanes(p) => {
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = p.pdf(l, wo.get(l), wi.get(l));
+                }
+            }
+            Inner::Scalar(b) => {
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = b[l].pdf(wo.get(l), wi.get(l));
+                }
+            }
+        }
+        out
+    }
+
+    /// Draws `wi` per lane, as [`LayeredBsdf::sample`]: `u_lobe` picks the lobe, `u[0]`,
+    /// `u[1]` the direction.
+    #[inline]
+    #[must_use]
+    pub fn sample(&self, wo: &Vec3s, u_lobe: &F32s, u: &[F32s; 2]) -> LanesSample {
+        let mut out = LanesSample::default();
+        for l in 0..LANES {
+            let (wo, uv) = (wo.get(l), Vec2::new(u[0][l], u[1][l]));
+            let s = match &self.inner {
+                Inner::Lanes(p) => p.sample(l, wo, u_lobe[l], uv),
+                Inner::Scalar(b) => b[l].sample(wo, u_lobe[l], uv),
+            };
+            if let Some(s) = s {
+                out.valid[l] = true;
+                out.wi.set(l, s.wi);
+                out.f.set(l, s.f);
+                out.pdf[l] = s.pdf;
+                out.weight.set(l, s.weight);
+            }
+        }
+        out
+    }
+
+    /// Whether the batch runs the scalar path per lane (a material with a thin film).
+    #[inline]
+    #[must_use]
+    pub fn is_scalar_fallback(&self) -> bool {
+        matches!(self.inner, Inner::Scalar(_))
+    }
+}
