@@ -8,6 +8,8 @@
 //!
 //! - [`km`]: one layer's reflectance and transmittance ([`km::Km::optics`]) and the
 //!   (associative, non-commutative) composition of layers ([`km::Optics::over`]).
+//! - [`lanes`]: structure-of-arrays values over [`lanes::LANES`] shading points and the KM
+//!   optics over them; [`bsdf::lanes`] is the layered BSDF over lanes.
 //! - [`saunderson`]: the correction for the top air/layer interface.
 //! - [`bsdf`]: the layered BSDF (`eval` / `sample` / `pdf`) with four specular-coupling models.
 //! - [`materials`]: copper and corrosion-product presets, every number with its source.
@@ -46,6 +48,7 @@ extern crate std;
 
 pub mod bsdf;
 pub mod km;
+pub mod lanes;
 pub mod materials;
 mod math;
 pub mod optics;

@@ -197,3 +197,41 @@ fn lanes_equal_the_scalar_path_bit_for_bit() {
     );
     assert!(samples > mats.len() * batches * LANES / 2);
 }
+
+#[test]
+fn km_lanes_equal_the_scalar_optics_bit_for_bit() {
+    use patina_core::km::Optics;
+    use patina_core::lanes::OpticsLanes;
+    let mut rng = Rng::new(0x6b6d);
+    let bits = |o: Optics<Vec3>| [o.r, o.r_below, o.t].map(|v| v.to_array().map(f32::to_bits));
+    for _ in 0..300 {
+        let kms: [Km<Vec3>; 3] = core::array::from_fn(|_| {
+            let k = Vec3::new(
+                rng.f32_in(0.0..40.0),
+                rng.f32_in(0.0..1.0),
+                if rng.f32_in(0.0..1.0) < 0.2 { 0.0 } else { rng.f32_in(0.0..5.0) },
+            );
+            Km::new(k, Vec3::splat(rng.f32_in(0.0..2.0))).unwrap()
+        });
+        let d: [[f32; LANES]; 3] = core::array::from_fn(|i| {
+            core::array::from_fn(|_| {
+                let t = thickness(&mut rng, i);
+                if t.is_finite() && t > 0.0 { t } else { 0.0 }
+            })
+        });
+        let sub = Vec3s::from_fn(|_| Vec3::splat(rng.f32_in(0.0..1.0)));
+        let layers: [OpticsLanes; 3] = core::array::from_fn(|i| kms[i].optics_lanes(&d[i]));
+        let stack = OpticsLanes::stack(OpticsLanes::opaque(sub), layers);
+        let over = layers[2].over(layers[1].over(layers[0].over(OpticsLanes::opaque(sub))));
+        for l in 0..LANES {
+            let scalar: [Optics<Vec3>; 3] = core::array::from_fn(|i| kms[i].optics(d[i][l]));
+            for i in 0..3 {
+                assert_eq!(bits(layers[i].get(l)), bits(scalar[i]), "layer {i} lane {l}");
+            }
+            let want = Optics::stack(Optics::opaque(sub.get(l)), scalar);
+            assert_eq!(bits(stack.get(l)), bits(want), "stack lane {l}");
+            let want = scalar[2].over(scalar[1].over(scalar[0].over(Optics::opaque(sub.get(l)))));
+            assert_eq!(bits(over.get(l)), bits(want), "over lane {l}");
+        }
+    }
+}

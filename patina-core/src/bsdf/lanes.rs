@@ -50,69 +50,7 @@ use super::lobes::{LobeFresnel, Shape};
 use super::material::{LayeredMaterial, SubstrateData};
 use super::{sampling, BsdfSample, SpecularCoupling, MAX_LAYERS, MAX_LOBES};
 
-/// Shading points per batch.
-pub const LANES: usize = 8;
-
-/// One `f32` per lane.
-pub type F32s = [f32; LANES];
-
-/// One 3-vector per lane, as three arrays: a direction (`x`, `y`, `z`, local shading frame) or
-/// an RGB value (`x` red, `y` green, `z` blue).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Vec3s {
-    /// First components.
-    pub x: F32s,
-    /// Second components.
-    pub y: F32s,
-    /// Third components.
-    pub z: F32s,
-}
-
-impl Vec3s {
-    /// All lanes zero.
-    pub const ZERO: Vec3s = Vec3s {
-        x: [0.0; LANES],
-        y: [0.0; LANES],
-        z: [0.0; LANES],
-    };
-
-    /// `v` in every lane.
-    #[inline]
-    #[must_use]
-    pub fn splat(v: Vec3) -> Self {
-        Vec3s {
-            x: [v.x; LANES],
-            y: [v.y; LANES],
-            z: [v.z; LANES],
-        }
-    }
-
-    /// Lane `l` is `f(l)`.
-    #[inline]
-    #[must_use]
-    pub fn from_fn(mut f: impl FnMut(usize) -> Vec3) -> Self {
-        let mut out = Vec3s::ZERO;
-        for l in 0..LANES {
-            out.set(l, f(l));
-        }
-        out
-    }
-
-    /// Lane `l` (panics if `l >= LANES`).
-    #[inline(always)]
-    #[must_use]
-    pub fn get(&self, l: usize) -> Vec3 {
-        Vec3::new(self.x[l], self.y[l], self.z[l])
-    }
-
-    /// Sets lane `l` (panics if `l >= LANES`).
-    #[inline(always)]
-    pub fn set(&mut self, l: usize, v: Vec3) {
-        self.x[l] = v.x;
-        self.y[l] = v.y;
-        self.z[l] = v.z;
-    }
-}
+pub use crate::lanes::{F32s, Vec3s, LANES};
 
 /// What [`LanesBsdf::sample`] draws in every lane: where `valid[l]`, lane `l` holds the
 /// [`BsdfSample`] that [`LayeredBsdf::sample`] returns; elsewhere (it returns `None`) zeros.
