@@ -205,9 +205,9 @@ fn lanes_km_stack3(b: divan::Bencher) {
         OpticsLanes::stack(
             OpticsLanes::opaque(Vec3s::splat(black_box(&substrates)[batch.material].r)),
             [
-            layers[0].optics_lanes(&d[0]),
-            layers[1].optics_lanes(&d[1]),
-            layers[2].optics_lanes(&d[2]),
+                layers[0].optics_lanes(&d[0]),
+                layers[1].optics_lanes(&d[1]),
+                layers[2].optics_lanes(&d[2]),
             ],
         )
     });
@@ -240,10 +240,7 @@ fn lanes_at(b: divan::Bencher) {
 }
 
 /// Times `kernel` on each point's scalar BSDF (built beforehand), one point per call.
-fn bench_scalar<R>(
-    b: divan::Bencher,
-    kernel: impl Fn(&LayeredBsdf<'_, Vec3>, &Batch, usize) -> R,
-) {
+fn bench_scalar<R>(b: divan::Bencher, kernel: impl Fn(&LayeredBsdf<'_, Vec3>, &Batch, usize) -> R) {
     let (materials, layers) = layered();
     let bs = batches(&layers);
     let bsdfs: Vec<_> = (0..POINTS)
@@ -302,11 +299,7 @@ fn lanes_pdf(b: divan::Bencher) {
 #[divan::bench(sample_size = 1024, sample_count = 200)]
 fn scalar_sample(b: divan::Bencher) {
     bench_scalar(b, |bsdf, p, l| {
-        bsdf.sample(
-            p.wo.get(l),
-            p.lobe_u[l],
-            Vec2::new(p.u[0][l], p.u[1][l]),
-        )
+        bsdf.sample(p.wo.get(l), p.lobe_u[l], Vec2::new(p.u[0][l], p.u[1][l]))
     });
 }
 

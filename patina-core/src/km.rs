@@ -238,10 +238,9 @@ fn layer_rt4_lanes(k_plus_s: F4, s: F4, beta: F4, d: F4) -> (F4, F4) {
     let m = -em1 * (em1 + 2.0);
     let c = F4::splat(1.0) - m * 0.5;
     let num = beta * 2.0;
-    if x.lt_mask(SERIES_BELOW) == 0 {
-        let inv = F4::splat(1.0) / (k_plus_s * m + c * num);
-        return (s * m * inv, e * num * inv);
-    }
+    // Always the selects (the same bits as the short path, see `layer_rt4`): here the lanes
+    // are shading points, a quarter of whose layers are absent (d = 0), so a branch on "no
+    // lane tiny" would be unpredictable.
     let recip_d = F4::splat(1.0) / d; // +inf at d = 0
     let series = F4::splat(1.0) - x + x * x * (2.0 / 3.0);
     let num = x.select_lt(SERIES_BELOW, recip_d, num);

@@ -77,7 +77,6 @@ impl Vec3s {
     }
 }
 
-
 /// Four lanes `4h..4h + 4` of `a` in one register.
 #[inline(always)]
 fn load4(a: &F32s, h: usize) -> F4 {

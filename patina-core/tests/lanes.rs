@@ -42,7 +42,10 @@ fn custom_layers() -> [Layer<Vec3>; 2] {
     ]
 }
 
-/// Every material under test, with its layer count.
+/// A named stack: substrate and layers, bottom first.
+type Stack = (&'static str, Substrate<Vec3>, Vec<Layer<Vec3>>);
+
+/// Every material under test, with its name.
 fn materials_under_test() -> Vec<(String, LayeredMaterial<Vec3>)> {
     let copper = materials::copper().substrate();
     let (cu, br) = (
@@ -52,7 +55,7 @@ fn materials_under_test() -> Vec<(String, LayeredMaterial<Vec3>)> {
     let [phong, ggx] = custom_layers();
     let mut out = Vec::new();
     for c in MODELS {
-        let stacks: [(&str, Substrate<Vec3>, Vec<Layer<Vec3>>); 4] = [
+        let stacks: [Stack; 4] = [
             ("copper/cuprite/brochantite", copper, vec![cu, br]),
             (
                 "copper/4 layers",
@@ -199,6 +202,7 @@ fn lanes_equal_the_scalar_path_bit_for_bit() {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)] // `l` indexes lanes of several arrays at once
 fn km_lanes_equal_the_scalar_optics_bit_for_bit() {
     use patina_core::km::Optics;
     use patina_core::lanes::OpticsLanes;
@@ -209,14 +213,22 @@ fn km_lanes_equal_the_scalar_optics_bit_for_bit() {
             let k = Vec3::new(
                 rng.f32_in(0.0..40.0),
                 rng.f32_in(0.0..1.0),
-                if rng.f32_in(0.0..1.0) < 0.2 { 0.0 } else { rng.f32_in(0.0..5.0) },
+                if rng.f32_in(0.0..1.0) < 0.2 {
+                    0.0
+                } else {
+                    rng.f32_in(0.0..5.0)
+                },
             );
             Km::new(k, Vec3::splat(rng.f32_in(0.0..2.0))).unwrap()
         });
         let d: [[f32; LANES]; 3] = core::array::from_fn(|i| {
             core::array::from_fn(|_| {
                 let t = thickness(&mut rng, i);
-                if t.is_finite() && t > 0.0 { t } else { 0.0 }
+                if t.is_finite() && t > 0.0 {
+                    t
+                } else {
+                    0.0
+                }
             })
         });
         let sub = Vec3s::from_fn(|_| Vec3::splat(rng.f32_in(0.0..1.0)));
@@ -226,7 +238,11 @@ fn km_lanes_equal_the_scalar_optics_bit_for_bit() {
         for l in 0..LANES {
             let scalar: [Optics<Vec3>; 3] = core::array::from_fn(|i| kms[i].optics(d[i][l]));
             for i in 0..3 {
-                assert_eq!(bits(layers[i].get(l)), bits(scalar[i]), "layer {i} lane {l}");
+                assert_eq!(
+                    bits(layers[i].get(l)),
+                    bits(scalar[i]),
+                    "layer {i} lane {l}"
+                );
             }
             let want = Optics::stack(Optics::opaque(sub.get(l)), scalar);
             assert_eq!(bits(stack.get(l)), bits(want), "stack lane {l}");

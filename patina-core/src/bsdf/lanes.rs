@@ -39,6 +39,7 @@ use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
 use crate::km::Optics;
+use crate::lanes::OpticsLanes;
 use crate::math::F4;
 use crate::spectrum::Spectrum;
 
@@ -234,19 +235,15 @@ impl LayeredMaterial<Vec3> {
         // Presences `w = -(e^(-d/d_q) - 1)` and the layers' optics, four lanes per register
         // (the operations of `presence` and `Km::optics`, lane by lane).
         let mut w = [[0.0f32; LANES]; MAX_LAYERS];
-        let mut rt = [[[[0.0f32; LANES]; 3]; 2]; MAX_LAYERS];
+        let mut layer_optics = [OpticsLanes::default(); MAX_LAYERS];
         for i in 0..MAX_LAYERS {
             for h in 0..LANES / 4 {
                 let di = F4::new(core::array::from_fn(|k| d[i][4 * h + k]));
                 let (_, em1) = (di / F4::splat(self.d_quarters[i])).exp_neg();
                 w[i][4 * h..4 * h + 4].copy_from_slice(&(-em1).to_array());
-                if i < count {
-                    for c in 0..3 {
-                        let (r, t) = self.layers[i].km.channel_rt_lanes(c, di);
-                        rt[i][0][c][4 * h..4 * h + 4].copy_from_slice(&r.to_array());
-                        rt[i][1][c][4 * h..4 * h + 4].copy_from_slice(&t.to_array());
-                    }
-                }
+            }
+            if i < count {
+                layer_optics[i] = self.layers[i].km.optics_lanes(&d[i]);
             }
         }
         let mut p = Points {
@@ -280,14 +277,8 @@ impl LayeredMaterial<Vec3> {
             let t = (u32::BITS - 1 - present[l].leading_zeros()) as usize;
             let wl: [f32; MAX_LAYERS] = core::array::from_fn(|i| w[i][l]);
             let mut optics = [Optics::<Vec3>::clear(); MAX_LAYERS];
-            for (i, o) in optics.iter_mut().enumerate().take(t + 1) {
-                let [r, tr] = &rt[i];
-                let r = Vec3::new(r[0][l], r[1][l], r[2][l]);
-                *o = Optics {
-                    r,
-                    r_below: r,
-                    t: Vec3::new(tr[0][l], tr[1][l], tr[2][l]),
-                };
+            for (o, lo) in optics.iter_mut().zip(&layer_optics).take(t + 1) {
+                *o = lo.get(l);
             }
             if physical {
                 fill.physical(t, &wl, &optics);
@@ -559,8 +550,8 @@ impl LanesBsdf<'_> {
                 }
             }
             Inner::Scalar(b) => {
-                for l in 0..LANES {
-                    out.set(l, b[l].eval(wo.get(l), wi.get(l)));
+                for (l, b) in b.iter().enumerate() {
+                    out.set(l, b.eval(wo.get(l), wi.get(l)));
                 }
             }
         }

@@ -15,9 +15,9 @@ use crate::optics::film_table::FilmTable;
 use crate::spectrum::Spectrum;
 
 use super::albedo::{integrate, Table};
-use super::fresnel;
 use super::coupling::dh96::Classical;
 use super::coupling::physical::Physical;
+use super::fresnel;
 use super::layered::{Fill, FilmPoint, LayeredBsdf};
 use super::lobes::{LobeFresnel, Shape};
 use super::microfacet::ALPHA_MIN;

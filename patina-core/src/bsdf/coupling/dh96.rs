@@ -40,12 +40,7 @@ pub(in crate::bsdf) trait Classical<'a, S: Spectrum>: Fill<'a, S> {
     /// Fills in the lobes and the diffuse term of one of the three historical models, for top
     /// layer `t`, presences `w` and the layers' KM optics.
     #[inline(always)]
-    fn classical(
-        &mut self,
-        t: usize,
-        w: &[f32; MAX_LAYERS],
-        optics: &[Optics<S>; MAX_LAYERS],
-    ) {
+    fn classical(&mut self, t: usize, w: &[f32; MAX_LAYERS], optics: &[Optics<S>; MAX_LAYERS]) {
         let mat = self.material();
         let coupling = mat.coupling;
         self.top_lobe(t, w[t]);
@@ -63,18 +58,21 @@ pub(in crate::bsdf) trait Classical<'a, S: Spectrum>: Fill<'a, S> {
                 let t2 = above.t.mul(above.t);
                 let ratio = t2.mean();
                 if ratio > 1e-12 {
-                    self.push(j, ActiveLobe {
-                        shape: adjust(l.shape, ratio),
-                        fresnel: &l.fresnel,
-                        weight: t2.scale(w[j]),
-                        weight_mean: ratio * w[j],
-                        coupled: false,
-                        albedo: AlbedoRef {
-                            exposed: &l.e_exp,
-                            buried: &l.e_bur,
-                            mix: 0.0,
+                    self.push(
+                        j,
+                        ActiveLobe {
+                            shape: adjust(l.shape, ratio),
+                            fresnel: &l.fresnel,
+                            weight: t2.scale(w[j]),
+                            weight_mean: ratio * w[j],
+                            coupled: false,
+                            albedo: AlbedoRef {
+                                exposed: &l.e_exp,
+                                buried: &l.e_bur,
+                                mix: 0.0,
+                            },
                         },
-                    });
+                    );
                 }
             }
             above = above.over(optics[j]);

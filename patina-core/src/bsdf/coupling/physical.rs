@@ -140,12 +140,7 @@ pub(in crate::bsdf) trait Physical<'a, S: Spectrum>: Fill<'a, S> {
     /// Fills in the lobes, escapes and diffuse term of the Physical model, for top layer `t`,
     /// presences `w` and the layers' KM optics.
     #[inline(always)]
-    fn physical(
-        &mut self,
-        t: usize,
-        w: &[f32; MAX_LAYERS],
-        optics: &[Optics<S>; MAX_LAYERS],
-    ) {
+    fn physical(&mut self, t: usize, w: &[f32; MAX_LAYERS], optics: &[Optics<S>; MAX_LAYERS]) {
         let mat = self.material();
         let wt = w[t];
         self.top_lobe(t, wt);
@@ -176,29 +171,35 @@ pub(in crate::bsdf) trait Physical<'a, S: Spectrum>: Fill<'a, S> {
                 let r = e_hemi.max(c).min(1.0);
                 let p2 = p.mul(p);
                 let weight = p2.scale(wj);
-                self.push(j, ActiveLobe {
-                    shape: l.shape,
-                    fresnel: &l.fresnel,
-                    weight,
-                    weight_mean: p2.mean() * wj,
-                    coupled: true,
-                    albedo: AlbedoRef {
-                        exposed: &l.e_exp,
-                        buried: &l.e_bur,
-                        mix: wa,
+                self.push(
+                    j,
+                    ActiveLobe {
+                        shape: l.shape,
+                        fresnel: &l.fresnel,
+                        weight,
+                        weight_mean: p2.mean() * wj,
+                        coupled: true,
+                        albedo: AlbedoRef {
+                            exposed: &l.e_exp,
+                            buried: &l.e_bur,
+                            mix: wa,
+                        },
                     },
-                });
+                );
                 let coef = escape_coef(wa, wt);
                 let [m, mx] = l.esc_mean[t];
                 let dot = |v: [f32; 4]| v.iter().zip(coef).map(|(a, b)| a * b).sum::<f32>();
                 let (g, gx) = (dot(m), dot(m) - wt * dot(mx));
                 s_mean = s_mean.add(weight.scale(g));
                 s_mean_x = s_mean_x.add(weight.scale(gx));
-                self.push_escape(j, Escape {
-                    weight,
-                    coef,
-                    tables: EscapeTables::Scalar(&l.esc_tab[t]),
-                });
+                self.push_escape(
+                    j,
+                    Escape {
+                        weight,
+                        coef,
+                        tables: EscapeTables::Scalar(&l.esc_tab[t]),
+                    },
+                );
                 r_spec = r_spec.add(p2.scale(e_hemi));
                 p = p.scale(1.0 - r);
                 let e = diffuse_interface(e_hemi, wj, l.ior, mat.layers[j + 1].ior, wa);
@@ -230,11 +231,14 @@ pub(in crate::bsdf) trait Physical<'a, S: Spectrum>: Fill<'a, S> {
                 s_mean = s_mean.add(p2.mul(g));
                 s_mean_x = s_mean_x.add(p2.mul(gx));
                 let [xe, xb] = &m.exit_tab[t];
-                self.push_escape(MAX_LAYERS, Escape {
-                    weight: p2,
-                    coef,
-                    tables: EscapeTables::Spectral([&m.e_exp, &m.e_bur, xe, xb]),
-                });
+                self.push_escape(
+                    MAX_LAYERS,
+                    Escape {
+                        weight: p2,
+                        coef,
+                        tables: EscapeTables::Spectral([&m.e_exp, &m.e_bur, xe, xb]),
+                    },
+                );
                 r_spec = r_spec.add(p2.mul(e_m));
                 r_spec_f = r_spec_f.add(p_f.mul(p_f).mul(e_m));
                 e_m
