@@ -357,8 +357,8 @@ fn directional_albedo(bsdf: &patina_core::LayeredBsdf<CoreVec3>, mu: f32) -> [f3
         let u_lobe = (i as f32 + 0.5) / N as f32;
         let u = patina_core::glam::Vec2::new(radical_inverse(i, 2), radical_inverse(i, 3));
         if let Some(s) = bsdf.sample(wo, u_lobe, u) {
-            for c in 0..3 {
-                acc[c] += f64::from(s.weight[c]);
+            for (c, a) in acc.iter_mut().enumerate() {
+                *a += f64::from(s.weight[c]);
             }
         }
     }
