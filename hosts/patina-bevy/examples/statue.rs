@@ -1,177 +1,95 @@
-//! Thorvaldsen's Maria in tarnished copper, in a Bevy scene: `assets/maria.obj` with a Patina
-//! thickness map (cuprite everywhere, brochantite where the surface faces the sky, as the 2003
-//! report found it growing), lit by a sun and a warm point light.
+//! Thorvaldsen's Maria aged by Patina, in a Bevy scene: `assets/maria.obj` in copper under
+//! cuprite and brochantite (the Physical coupling) with a thickness map that `patina age` wrote,
+//! under the city HDRI (sky and image-based light) and the sun of `examples/scenes/statue.toml`
+//! with Bevy's shadow maps, seen by that scene's camera and shown through Khronos PBR Neutral,
+//! the display transform of Patina's own frames.
 //!
 //! ```sh
-//! cargo run -p patina-bevy --example statue -- --headless statue.png [--size 512] [--width W]
-//! cargo run -p patina-bevy --example statue --release -- --headless statue.png --size 720 --width 1280 --time 20
+//! cargo run -p patina-bevy --example statue -- --headless statue.png
+//! cargo run -p patina-bevy --example statue -- --headless statue.png --thickness out/statue/thickness_statue_5y.exr
+//! cargo run -p patina-bevy --example statue -- --headless statue.png --size 720 --width 1280 --time 10
 //! cargo run -p patina-bevy --example statue --features window    # interactive
 //! ```
 //!
-//! *3D scan by Geoffrey Marchal (CC BY 4.0).*
+//! `--thickness` takes any of `patina age examples/scenes/statue.toml`'s maps (channels
+//! `cuprite` and `brochantite`, µm); the default is the 20-year map of
+//! `tests/data/` (256², city air). `--environment` takes a latitude-longitude EXR in the
+//! reference tracer's convention (default `assets/hdri/city.exr`). `--time N` renders N more
+//! frames after the first and prints the mean frame time; `--standard-material` renders the
+//! same scene with Bevy's `StandardMaterial` instead, to compare.
+//!
+//! *3D scan by Geoffrey Marchal (CC BY 4.0); HDRI: see `assets/README.md`.*
 
-use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use bevy::app::PluginsState;
-use bevy::asset::RenderAssetUsages;
-use bevy::camera::{Hdr, RenderTarget};
+use bevy::camera::{Exposure, Hdr, RenderTarget};
+use bevy::core_pipeline::prepass::DepthPrepass;
 use bevy::core_pipeline::tonemapping::Tonemapping;
-use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::core_pipeline::Skybox;
+use bevy::light::{CascadeShadowConfigBuilder, GeneratedEnvironmentMapLight, GlobalAmbientLight};
 use bevy::prelude::*;
 use bevy::render::gpu_readback::{Readback, ReadbackComplete};
 use bevy::render::render_resource::{TextureFormat, TextureUsages};
 use bevy::render::storage::ShaderBuffer;
+use bevy::render::RenderPlugin;
 use bevy::window::ExitCondition;
 use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
 use patina_core::bsdf::SpecularCoupling;
 use patina_core::materials::{copper_under, Mineral};
 use patina_wgsl::MaterialBuffers;
 
-/// Thickness map side, texels.
-const MAP_SIZE: usize = 512;
-/// µm: the cuprite film under everything, and the brochantite crust on up-facing flats.
-const CUPRITE: f32 = 0.8;
-const BROCHANTITE: f32 = 12.0;
+#[path = "support/obj_mesh.rs"]
+mod obj_mesh;
 
-struct Obj {
-    positions: Vec<[f32; 3]>,
-    normals: Vec<[f32; 3]>,
-    uvs: Vec<[f32; 2]>,
-    indices: Vec<u32>,
+/// The camera and sun of `examples/scenes/statue.toml`.
+const EYE: Vec3 = Vec3::new(1.6, 1.35, 4.2);
+const TARGET: Vec3 = Vec3::new(0.0, 0.92, 0.0);
+const VFOV_DEGREES: f32 = 30.0;
+const SUN_DIRECTION: Vec3 = Vec3::new(-0.5, -0.7, -0.5);
+const SUN_IRRADIANCE: [f32; 3] = [3.2, 3.0, 2.7];
+/// Cube face side for the HDRI (a power of two, as Bevy's runtime filtering needs).
+const CUBE_FACE: usize = 512;
+
+/// What the scene is made of.
+struct Inputs {
+    mesh: Mesh,
+    thickness: Image,
+    environment: Image,
+    /// Bevy's `StandardMaterial` in place of Patina's, to compare frame times.
+    standard_material: bool,
 }
 
-/// The subset of OBJ that `assets/maria.obj` uses: `v`, `vt`, `vn` and triangles `f a/b/c`
-/// (its README documents the format). Corners with the same position, UV and normal become one
-/// vertex.
-fn load_obj(path: &std::path::Path) -> Obj {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    let (mut v, mut vt, mut vn) = (Vec::new(), Vec::new(), Vec::new());
-    let mut obj = Obj {
-        positions: Vec::new(),
-        normals: Vec::new(),
-        uvs: Vec::new(),
-        indices: Vec::new(),
-    };
-    let mut corners: HashMap<[usize; 3], u32> = HashMap::new();
-    let floats = |rest: std::str::SplitWhitespace<'_>| -> Vec<f32> {
-        rest.map(|t| t.parse().expect("a number")).collect()
-    };
-    for line in text.lines() {
-        let mut tokens = line.split_whitespace();
-        match tokens.next() {
-            Some("v") => v.push(floats(tokens)),
-            Some("vt") => vt.push(floats(tokens)),
-            Some("vn") => vn.push(floats(tokens)),
-            Some("f") => {
-                for corner in tokens {
-                    let idx: Vec<usize> = corner
-                        .split('/')
-                        .map(|i| i.parse::<usize>().expect("an index") - 1)
-                        .collect();
-                    let key = [idx[0], idx[1], idx[2]];
-                    let next = obj.positions.len() as u32;
-                    let id = *corners.entry(key).or_insert_with(|| {
-                        let (p, t, n) = (&v[key[0]], &vt[key[1]], &vn[key[2]]);
-                        obj.positions.push([p[0], p[1], p[2]]);
-                        // OBJ's v runs up the image, Bevy's (like wgpu's) down.
-                        obj.uvs.push([t[0], 1.0 - t[1]]);
-                        obj.normals.push([n[0], n[1], n[2]]);
-                        next
-                    });
-                    obj.indices.push(id);
-                }
-            }
-            _ => {}
-        }
-    }
-    obj
+fn manifest_path(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
 }
 
-/// The thickness map: each triangle rasterised in UV space, the brochantite growing with the
-/// incline `sign(n·up) (1 - |n × up|)` of the interpolated normal (1 on up-facing flats, 0 on
-/// verticals), the cuprite uniform. Texels no triangle covers take their covered neighbours'
-/// mean (a few rings of it), so bilinear lookups at chart edges do not reach bare copper.
-fn thickness_map(obj: &Obj) -> Vec<[f32; 4]> {
-    let n = MAP_SIZE;
-    let mut map = vec![[0.0f32; 4]; n * n];
-    let mut covered = vec![false; n * n];
-    for tri in obj.indices.chunks_exact(3) {
-        let tri = [tri[0], tri[1], tri[2]];
-        let uv = tri.map(|i| Vec2::from(obj.uvs[i as usize]) * n as f32);
-        let nrm = tri.map(|i| Vec3::from(obj.normals[i as usize]));
-        let lo = uv[0].min(uv[1]).min(uv[2]).floor().max(Vec2::ZERO);
-        let hi = uv[0]
-            .max(uv[1])
-            .max(uv[2])
-            .ceil()
-            .min(Vec2::splat(n as f32 - 1.0));
-        let area = (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
-        if area.abs() < 1e-12 {
-            continue;
-        }
-        for y in lo.y as usize..=hi.y as usize {
-            for x in lo.x as usize..=hi.x as usize {
-                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                let w1 = (p - uv[0]).perp_dot(uv[2] - uv[0]) / area;
-                let w2 = (uv[1] - uv[0]).perp_dot(p - uv[0]) / area;
-                let w0 = 1.0 - w1 - w2;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let normal = (nrm[0] * w0 + nrm[1] * w1 + nrm[2] * w2).normalize_or_zero();
-                let ny: f32 = normal.y;
-                let incline = ny.signum() * (1.0 - (1.0 - ny * ny).max(0.0).sqrt());
-                let crust = BROCHANTITE * ((incline - 0.05) / 0.5).clamp(0.0, 1.0);
-                map[y * n + x] = patina_wgsl::thickness_texel(&[CUPRITE, crust]);
-                covered[y * n + x] = true;
-            }
-        }
-    }
-    for _ in 0..4 {
-        let before = covered.clone();
-        for y in 0..n {
-            for x in 0..n {
-                if before[y * n + x] {
-                    continue;
-                }
-                let (mut sum, mut count) = (Vec4::ZERO, 0.0);
-                for (dx, dy) in [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)] {
-                    let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                    if (0..n as i32).contains(&nx) && (0..n as i32).contains(&ny) {
-                        let j = ny as usize * n + nx as usize;
-                        if before[j] {
-                            sum += Vec4::from(map[j]);
-                            count += 1.0;
-                        }
-                    }
-                }
-                if count > 0.0 {
-                    map[y * n + x] = (sum / count).to_array();
-                    covered[y * n + x] = true;
-                }
-            }
-        }
-    }
-    map
+/// Reads the mesh, the thickness map and the HDRI; errors name the file.
+fn read_inputs(thickness: Option<&str>, environment: Option<&str>) -> Result<Inputs, String> {
+    let mesh = obj_mesh::load_obj(&manifest_path("../../assets/maria.obj"))?;
+    let thickness_path = thickness.map_or_else(
+        || manifest_path("tests/data/thickness_statue_20y.exr"),
+        PathBuf::from,
+    );
+    let thickness = patina_bevy::read_thickness_map(&thickness_path, &["cuprite", "brochantite"])
+        .map_err(|e| e.to_string())?;
+    let environment_path = environment.map_or_else(
+        || manifest_path("../../assets/hdri/city.exr"),
+        PathBuf::from,
+    );
+    let environment = patina_bevy::read_environment_map(&environment_path, CUBE_FACE)
+        .map_err(|e| e.to_string())?;
+    Ok(Inputs {
+        mesh,
+        thickness,
+        environment,
+        standard_material: false,
+    })
 }
 
 /// Builds the scene into `world`; `target` is the camera's image, if headless.
-fn setup(world: &mut World, target: Option<Handle<Image>>) {
-    let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
-    let obj = load_obj(&assets.join("maria.obj"));
-    let map = thickness_map(&obj);
-    let mut mesh = Mesh::new(
-        PrimitiveTopology::TriangleList,
-        RenderAssetUsages::RENDER_WORLD,
-    );
-    mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, obj.positions);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, obj.normals);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_UV_0, obj.uvs);
-    mesh.insert_indices(Indices::U32(obj.indices));
-
+fn setup(world: &mut World, inputs: Inputs, target: Option<Handle<Image>>) {
     let tarnish = copper_under(
         &[Mineral::Cuprite, Mineral::Brochantite],
         SpecularCoupling::Physical,
@@ -180,43 +98,77 @@ fn setup(world: &mut World, target: Option<Handle<Image>>) {
     let mut packed = MaterialBuffers::new();
     let id = packed.push(&tarnish).expect("an RGB material");
     let buffers = PatinaBuffers::upload(&packed, &mut world.resource_mut::<Assets<ShaderBuffer>>());
-    let thickness = world
-        .resource_mut::<Assets<Image>>()
-        .add(patina_bevy::thickness_image(
-            MAP_SIZE as u32,
-            MAP_SIZE as u32,
-            &map,
-        ));
-    let material = world
-        .resource_mut::<Assets<PatinaMaterial>>()
-        .add(buffers.material(id, thickness));
-    let mesh = world.resource_mut::<Assets<Mesh>>().add(mesh);
-    world.spawn((Mesh3d(mesh), MeshMaterial3d(material)));
+    let mut images = world.resource_mut::<Assets<Image>>();
+    let thickness = images.add(inputs.thickness);
+    let environment = images.add(inputs.environment);
+    let mesh = world.resource_mut::<Assets<Mesh>>().add(inputs.mesh);
+    if inputs.standard_material {
+        // A green, slightly metallic stand-in of about the 20-year statue's colour: the same
+        // lights, shadows and environment through Bevy's own BRDF.
+        let material = world
+            .resource_mut::<Assets<StandardMaterial>>()
+            .add(StandardMaterial {
+                base_color: Color::linear_rgb(0.05, 0.25, 0.17),
+                metallic: 0.2,
+                perceptual_roughness: 0.45,
+                ..default()
+            });
+        world.spawn((Mesh3d(mesh), MeshMaterial3d(material)));
+    } else {
+        let material = world
+            .resource_mut::<Assets<PatinaMaterial>>()
+            .add(buffers.material(id, thickness));
+        world.spawn((Mesh3d(mesh), MeshMaterial3d(material)));
+    }
+    // All of the ambient light comes from the environment map.
+    world.insert_resource(GlobalAmbientLight::NONE);
 
-    // A low sun from the front left and a warm fill light behind the camera's right.
+    // Bevy's directional light is colour × illuminance: the largest channel is the
+    // illuminance, the colour the ratios. At an exposure of 1 (EV100 = -log2 1.2) Bevy's
+    // radiance is in the reference tracer's units (W/m²/sr for the HDRI's values).
+    let [r, g, b] = SUN_IRRADIANCE;
     world.spawn((
         DirectionalLight {
-            illuminance: 8000.0,
+            illuminance: r,
+            color: Color::linear_rgb(1.0, g / r, b / r),
+            shadow_maps_enabled: true,
             ..default()
         },
-        Transform::from_xyz(-2.0, 3.0, 3.0).looking_at(Vec3::new(0.0, 1.0, 0.0), Vec3::Y),
-    ));
-    world.spawn((
-        PointLight {
-            intensity: 400_000.0,
-            color: Color::srgb(1.0, 0.85, 0.7),
-            range: 20.0,
-            ..default()
-        },
-        Transform::from_xyz(2.5, 1.5, 2.5),
+        Transform::default().looking_to(SUN_DIRECTION.normalize(), Vec3::Y),
+        CascadeShadowConfigBuilder {
+            num_cascades: 1,
+            minimum_distance: 2.5,
+            maximum_distance: 6.5,
+            first_cascade_far_bound: 6.5,
+            overlap_proportion: 0.0,
+        }
+        .build(),
     ));
     let mut camera = world.spawn((
         Camera3d::default(),
-        // Tonemapping as a pass over the HDR image; the ACES fit needs no lookup-table textures
-        // (Bevy's default, TonyMcMapface, needs the `tonemapping_luts` feature).
         Hdr,
-        Tonemapping::AcesFitted,
-        Transform::from_xyz(0.0, 1.2, 2.5).looking_at(Vec3::new(0.0, 0.95, 0.0), Vec3::Y),
+        Tonemapping::KhronosPbrNeutral,
+        // Depth first, so that the main pass shades each pixel once, not every fragment of
+        // the statue's folds that passes the depth test as it is drawn.
+        DepthPrepass,
+        Projection::Perspective(PerspectiveProjection {
+            fov: VFOV_DEGREES.to_radians(),
+            ..default()
+        }),
+        Transform::from_translation(EYE).looking_at(TARGET, Vec3::Y),
+        Exposure {
+            ev100: -1.2f32.log2(),
+        },
+        Skybox {
+            image: Some(environment.clone()),
+            brightness: 1.0,
+            ..default()
+        },
+        GeneratedEnvironmentMapLight {
+            environment_map: environment,
+            intensity: 1.0,
+            ..default()
+        },
     ));
     if let Some(target) = target {
         camera.insert(RenderTarget::Image(target.into()));
@@ -249,38 +201,62 @@ fn main() {
     let height = count("--size", 512, 8192);
     let width = count("--width", height, 8192);
     let timed_frames = flag("--time").map(|_| count("--time", 1, 10_000));
-    match flag("--headless") {
-        Some(out) => headless(&PathBuf::from(out), width, height, timed_frames),
-        None => interactive(),
+    let out = flag("--headless");
+    if out.is_none() && !cfg!(feature = "window") {
+        usage_error(
+            "built without a window: pass --headless OUT.png, or build with --features window",
+        );
+    }
+    let mut inputs = read_inputs(
+        flag("--thickness").as_deref(),
+        flag("--environment").as_deref(),
+    )
+    .unwrap_or_else(|e| usage_error(&e));
+    inputs.standard_material = args.iter().any(|a| a == "--standard-material");
+    match out {
+        Some(out) => headless(&PathBuf::from(out), inputs, width, height, timed_frames),
+        None => interactive(inputs),
     }
 }
 
 #[cfg(feature = "window")]
-fn interactive() {
+fn interactive(inputs: Inputs) {
+    let mut inputs = Some(inputs);
     App::new()
         .add_plugins((DefaultPlugins, PatinaPlugin))
-        .add_systems(Startup, |world: &mut World| setup(world, None))
+        .add_systems(Startup, move |world: &mut World| {
+            if let Some(inputs) = inputs.take() {
+                setup(world, inputs, None);
+            }
+        })
         .run();
 }
 
 #[cfg(not(feature = "window"))]
-fn interactive() {
-    eprintln!("built without a window: pass --headless OUT.png, or build with --features window");
-    std::process::exit(2);
+fn interactive(_: Inputs) {
+    unreachable!("checked in main");
 }
 
 /// Renders one frame to `out` (PNG, sRGB) without a window, `width` (rounded up to a multiple
 /// of 64) × `height` texels; with `timed_frames`, then renders that many more and prints the
 /// mean time per frame.
-fn headless(out: &std::path::Path, width: u32, height: u32, timed_frames: Option<u32>) {
+fn headless(out: &Path, inputs: Inputs, width: u32, height: u32, timed_frames: Option<u32>) {
     let mut app = App::new();
     app.add_plugins((
-        DefaultPlugins.set(WindowPlugin {
-            primary_window: None,
-            exit_condition: ExitCondition::DontExit,
-            close_when_requested: false,
-            ..default()
-        }),
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: ExitCondition::DontExit,
+                close_when_requested: false,
+                ..default()
+            })
+            // Pipelines compiled when first needed, on this thread: the frame that first
+            // shows the statue is then complete, and lavapipe has no compile threads to crash
+            // at exit.
+            .set(RenderPlugin {
+                synchronous_pipeline_compilation: true,
+                ..default()
+            }),
         PatinaPlugin,
     ));
     while app.plugins_state() == PluginsState::Adding {
@@ -294,24 +270,24 @@ fn headless(out: &std::path::Path, width: u32, height: u32, timed_frames: Option
     let mut image = Image::new_target_texture(width, height, TextureFormat::Rgba8UnormSrgb, None);
     image.texture_descriptor.usage |= TextureUsages::COPY_SRC;
     let target = app.world_mut().resource_mut::<Assets<Image>>().add(image);
-    setup(app.world_mut(), Some(target.clone()));
+    setup(app.world_mut(), inputs, Some(target.clone()));
 
     let frames: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
     let sink = frames.clone();
     app.world_mut()
         .spawn(Readback::texture(target))
         .observe(move |ev: On<ReadbackComplete>| sink.lock().unwrap().push(ev.data.clone()));
-    // Done when two consecutive frames agree and the statue is in them: the centre texel (its
-    // torso) is no longer the clear colour of the corner. Until the pipeline and the buffers
-    // are ready, frames show the background alone.
-    let centre = 4 * (height / 2 * width + width / 2) as usize;
+    // Done when the last few frames agree: the meshes, images and buffers reach the GPU and
+    // the environment map is filtered over the first frames.
+    const SAME_FRAMES: usize = 4;
     let mut stable = None;
     for _ in 0..300 {
         app.update();
         let frames = frames.lock().unwrap();
-        if let [.., a, b] = &frames[..] {
-            if a == b && b[centre..centre + 4] != b[..4] {
-                stable = Some(b.clone());
+        if frames.len() > 8 {
+            let last = &frames[frames.len() - SAME_FRAMES..];
+            if last.iter().all(|f| *f == last[0]) {
+                stable = Some(last[0].clone());
                 break;
             }
         }

@@ -90,8 +90,11 @@
 //!   uploaded as two storage buffers ([`PatinaBuffers`]); one pair can serve many materials.
 //! * Per texel thickness: an `Rgba32Float` texture, component `i` the thickness in µm of layer
 //!   `i`, bottom first ([`patina_wgsl::thickness_texel`]; [`thickness_image`],
-//!   [`uniform_thickness`]), sampled at the mesh's first UV set, bilinear between texel
-//!   centres, edges clamped.
+//!   [`uniform_thickness`], or [`read_thickness_map`] for a map `patina age` wrote), sampled at
+//!   the mesh's first UV set, bilinear between texel centres, edges clamped.
+//! * Environment: [`read_environment_map`] turns a latitude-longitude HDRI (the reference
+//!   tracer's convention) into a cubemap for Bevy's `Skybox` and
+//!   `GeneratedEnvironmentMapLight`.
 //!
 //! # Cost
 //!
@@ -107,6 +110,12 @@ use bevy::render::render_resource::{AsBindGroup, Extent3d, TextureDimension, Tex
 use bevy::render::storage::ShaderBuffer;
 use bevy::shader::{Shader, ShaderRef};
 use patina_wgsl::MaterialBuffers;
+
+mod maps;
+pub use maps::{
+    cube_texel_direction, cubemap_from_lat_long, lat_long_uv, read_environment_map,
+    read_thickness_map, MapError,
+};
 
 /// This crate's part of the fragment shader: bindings, the light loops, the entry point.
 pub const FRAGMENT_WGSL: &str = include_str!("../shaders/patina.wgsl");

@@ -47,7 +47,6 @@ use bevy::asset::RenderAssetUsages;
 use bevy::camera::{Exposure, RenderTarget};
 use bevy::core_pipeline::tonemapping::{DebandDither, Tonemapping};
 use bevy::light::{CascadeShadowConfigBuilder, DirectionalLightShadowMap, GlobalAmbientLight};
-use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::render::gpu_readback::{Readback, ReadbackComplete};
 use bevy::render::render_resource::{TextureFormat, TextureUsages};
@@ -139,63 +138,18 @@ fn read_rgb(path: &Path) -> Vec<[f32; 3]> {
 /// The thickness map of `age`: the CLI's channels by layer name, as the material's layers
 /// (cuprite, then brochantite; the map's black_crust channel has no layer here).
 fn thickness_map(age: u32) -> Image {
-    let (w, h, c) = read_exr(&data().join(format!("thickness_statue_{age}y.exr")));
-    let texels: Vec<[f32; 4]> = (0..w * h)
-        .map(|i| patina_wgsl::thickness_texel(&[c["cuprite"][i], c["brochantite"][i]]))
-        .collect();
-    patina_bevy::thickness_image(w as u32, h as u32, &texels)
+    let path = data().join(format!("thickness_statue_{age}y.exr"));
+    patina_bevy::read_thickness_map(&path, &["cuprite", "brochantite"])
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// `assets/maria.obj` as a Bevy mesh: positions, normals and UVs of each distinct corner, v
-/// flipped (OBJ's v runs up the image, Bevy's down; the CLI's maps have row 0 at v = 1).
+#[path = "../examples/support/obj_mesh.rs"]
+mod obj_mesh;
+
+/// `assets/maria.obj` as a Bevy mesh (v flipped: the CLI's maps have row 0 at v = 1).
 fn statue_mesh() -> Mesh {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/maria.obj");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    let (mut v, mut vt, mut vn) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut positions, mut normals, mut uvs, mut indices) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut corners: HashMap<[usize; 3], u32> = HashMap::new();
-    let floats = |rest: std::str::SplitWhitespace<'_>| -> Vec<f32> {
-        rest.map(|t| t.parse().expect("a number")).collect()
-    };
-    for line in text.lines() {
-        let mut tokens = line.split_whitespace();
-        match tokens.next() {
-            Some("v") => v.push(floats(tokens)),
-            Some("vt") => vt.push(floats(tokens)),
-            Some("vn") => vn.push(floats(tokens)),
-            Some("f") => {
-                for corner in tokens {
-                    let idx: Vec<usize> = corner
-                        .split('/')
-                        .map(|i| i.parse::<usize>().expect("an index") - 1)
-                        .collect();
-                    let key = [idx[0], idx[1], idx[2]];
-                    let next = positions.len() as u32;
-                    let id = *corners.entry(key).or_insert_with(|| {
-                        let (p, t, n): (&Vec<f32>, &Vec<f32>, &Vec<f32>) =
-                            (&v[key[0]], &vt[key[1]], &vn[key[2]]);
-                        positions.push([p[0], p[1], p[2]]);
-                        uvs.push([t[0], 1.0 - t[1]]);
-                        normals.push([n[0], n[1], n[2]]);
-                        next
-                    });
-                    indices.push(id);
-                }
-            }
-            _ => {}
-        }
-    }
-    let mut mesh = Mesh::new(
-        PrimitiveTopology::TriangleList,
-        RenderAssetUsages::RENDER_WORLD,
-    );
-    mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, positions);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, normals);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_UV_0, uvs);
-    mesh.insert_indices(Indices::U32(indices));
-    mesh
+    obj_mesh::load_obj(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Renders the statue with `thickness` and returns `WIDTH × HEIGHT` RGBA texels, rows top first.
