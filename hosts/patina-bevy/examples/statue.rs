@@ -21,27 +21,26 @@
 //! *3D scan by Geoffrey Marchal (CC BY 4.0); HDRI: see `assets/README.md`.*
 
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 
-use bevy::app::PluginsState;
 use bevy::camera::{Exposure, Hdr, RenderTarget};
 use bevy::core_pipeline::prepass::DepthPrepass;
 use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::core_pipeline::Skybox;
 use bevy::light::{CascadeShadowConfigBuilder, GeneratedEnvironmentMapLight, GlobalAmbientLight};
 use bevy::prelude::*;
-use bevy::render::gpu_readback::{Readback, ReadbackComplete};
-use bevy::render::render_resource::{TextureFormat, TextureUsages};
+use bevy::render::render_resource::TextureFormat;
 use bevy::render::storage::ShaderBuffer;
-use bevy::render::RenderPlugin;
-use bevy::window::ExitCondition;
-use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
+use patina_bevy::{PatinaBuffers, PatinaMaterial};
 use patina_core::bsdf::SpecularCoupling;
 use patina_core::materials::{copper_under, Mineral};
 use patina_wgsl::MaterialBuffers;
 
+#[allow(dead_code)]
+#[path = "support/headless.rs"]
+mod headless;
 #[path = "support/obj_mesh.rs"]
 mod obj_mesh;
+use headless::{headless_app, render_target, render_until};
 
 /// The camera and sun of `examples/scenes/statue.toml`.
 const EYE: Vec3 = Vec3::new(1.6, 1.35, 4.2);
@@ -223,7 +222,7 @@ fn main() {
 fn interactive(inputs: Inputs) {
     let mut inputs = Some(inputs);
     App::new()
-        .add_plugins((DefaultPlugins, PatinaPlugin))
+        .add_plugins((DefaultPlugins, patina_bevy::PatinaPlugin))
         .add_systems(Startup, move |world: &mut World| {
             if let Some(inputs) = inputs.take() {
                 setup(world, inputs, None);
@@ -241,57 +240,28 @@ fn interactive(_: Inputs) {
 /// of 64) × `height` texels; with `timed_frames`, then renders that many more and prints the
 /// mean time per frame.
 fn headless(out: &Path, inputs: Inputs, width: u32, height: u32, timed_frames: Option<u32>) {
-    let mut app = App::new();
-    app.add_plugins((
-        DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: ExitCondition::DontExit,
-                close_when_requested: false,
-                ..default()
-            })
-            // Pipelines compiled when first needed, on this thread: the frame that first
-            // shows the statue is then complete, and lavapipe has no compile threads to crash
-            // at exit.
-            .set(RenderPlugin {
-                synchronous_pipeline_compilation: true,
-                ..default()
-            }),
-        PatinaPlugin,
-    ));
-    while app.plugins_state() == PluginsState::Adding {
-        bevy::tasks::tick_global_task_pools_on_main_thread();
-    }
-    app.finish();
-    app.cleanup();
+    let mut app = headless_app(false);
 
     // Width a multiple of 64: rows of 4-byte texels then need no padding in the readback.
     let width = width.div_ceil(64) * 64;
-    let mut image = Image::new_target_texture(width, height, TextureFormat::Rgba8UnormSrgb, None);
-    image.texture_descriptor.usage |= TextureUsages::COPY_SRC;
-    let target = app.world_mut().resource_mut::<Assets<Image>>().add(image);
+    let target = render_target(
+        app.world_mut(),
+        width,
+        height,
+        TextureFormat::Rgba8UnormSrgb,
+    );
     setup(app.world_mut(), inputs, Some(target.clone()));
 
-    let frames: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
-    let sink = frames.clone();
-    app.world_mut()
-        .spawn(Readback::texture(target))
-        .observe(move |ev: On<ReadbackComplete>| sink.lock().unwrap().push(ev.data.clone()));
     // Done when the last few frames agree: the meshes, images and buffers reach the GPU and
     // the environment map is filtered over the first frames.
     const SAME_FRAMES: usize = 4;
-    let mut stable = None;
-    for _ in 0..300 {
-        app.update();
-        let frames = frames.lock().unwrap();
-        if frames.len() > 8 {
+    let done = |frames: &[Vec<u8>]| {
+        frames.len() > 8 && {
             let last = &frames[frames.len() - SAME_FRAMES..];
-            if last.iter().all(|f| *f == last[0]) {
-                stable = Some(last[0].clone());
-                break;
-            }
+            last.iter().all(|f| *f == last[0])
         }
-    }
+    };
+    let stable = render_until(&mut app, target, 300, done);
     let Some(texels) = stable else {
         usage_error("no stable frame after 300 updates (is a Vulkan driver installed?)")
     };

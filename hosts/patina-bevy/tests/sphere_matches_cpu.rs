@@ -29,24 +29,23 @@
 //! Without a Vulkan adapter the test is skipped with a notice, unless `PATINA_REQUIRE_GPU=1`
 //! (as CI sets), which makes it fail.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
-use bevy::app::PluginsState;
-use bevy::asset::RenderAssetUsages;
 use bevy::camera::{Exposure, RenderTarget, ScalingMode};
 use bevy::core_pipeline::tonemapping::{DebandDither, Tonemapping};
 use bevy::prelude::*;
-use bevy::render::gpu_readback::{Readback, ReadbackComplete};
-use bevy::render::render_resource::{TextureFormat, TextureUsages};
-use bevy::render::settings::{Backends, WgpuSettings};
+use bevy::render::render_resource::TextureFormat;
 use bevy::render::storage::ShaderBuffer;
-use bevy::render::RenderPlugin;
-use bevy::window::ExitCondition;
-use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
+use patina_bevy::{PatinaBuffers, PatinaMaterial};
 use patina_core::bsdf::SpecularCoupling;
 use patina_core::glam::Vec3 as CoreVec3;
 use patina_core::materials::{copper_under, Mineral};
 use patina_wgsl::MaterialBuffers;
+
+#[allow(dead_code)]
+#[path = "../examples/support/headless.rs"]
+mod headless;
+use headless::{float_texels, headless_app, render_target, render_until, vulkan_available};
 
 /// Image side in pixels: a multiple of 16, so a row of `Rgba32Float` texels (16 bytes each) is
 /// a multiple of the 256-byte row alignment of texture readback and needs no unpadding.
@@ -123,65 +122,12 @@ impl Light {
     }
 }
 
-/// True when a Vulkan adapter exists; otherwise a notice (or, with `PATINA_REQUIRE_GPU=1`, a
-/// panic). Bevy's renderer would panic on its own without one; asking wgpu first lets the test
-/// skip on a machine without Vulkan.
-fn vulkan_available(what: &str) -> bool {
-    let require = std::env::var("PATINA_REQUIRE_GPU").is_ok_and(|v| v == "1");
-    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-    desc.backends = wgpu::Backends::VULKAN;
-    let instance = wgpu::Instance::new(desc);
-    match bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default())) {
-        Ok(_) => true,
-        Err(e) if require => panic!(
-            "{what}: no Vulkan adapter ({e}) and PATINA_REQUIRE_GPU=1; install Mesa's lavapipe \
-             (apt-get install mesa-vulkan-drivers libvulkan1)"
-        ),
-        Err(e) => {
-            // Straight to stderr: the test harness captures eprintln!, and a skip must show.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "NOTICE {what}: skipped, no Vulkan adapter ({e}); set PATINA_REQUIRE_GPU=1 to \
-                 make this an error"
-            );
-            false
-        }
-    }
-}
-
 /// Renders the scene and returns the image, `SIZE × SIZE` RGBA f32 texels, rows top first.
 fn render(light: Light) -> Vec<[f32; 4]> {
     // One Bevy app (and one renderer on the device) at a time: the tests run in parallel.
     static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut app = App::new();
-    app.add_plugins((
-        DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: ExitCondition::DontExit,
-                close_when_requested: false,
-                ..default()
-            })
-            .set(RenderPlugin {
-                render_creation: WgpuSettings {
-                    backends: Some(Backends::VULKAN),
-                    ..default()
-                }
-                .into(),
-                synchronous_pipeline_compilation: true,
-                ..default()
-            }),
-        PatinaPlugin,
-    ));
-    // The renderer is created asynchronously; the app can only be finished once it exists.
-    while app.plugins_state() == PluginsState::Adding {
-        bevy::tasks::tick_global_task_pools_on_main_thread();
-    }
-    app.finish();
-    app.cleanup();
-
+    let mut app = headless_app(true);
     let world = app.world_mut();
     let tarnish = copper_under(
         &[Mineral::Cuprite, Mineral::Brochantite],
@@ -191,12 +137,10 @@ fn render(light: Light) -> Vec<[f32; 4]> {
     let mut packed = MaterialBuffers::new();
     let id = packed.push(&tarnish).unwrap();
     let buffers = PatinaBuffers::upload(&packed, &mut world.resource_mut::<Assets<ShaderBuffer>>());
-    let mut images = world.resource_mut::<Assets<Image>>();
-    let thickness = images.add(patina_bevy::uniform_thickness(&THICKNESS));
-    let mut target = Image::new_target_texture(SIZE, SIZE, TextureFormat::Rgba32Float, None);
-    target.texture_descriptor.usage |= TextureUsages::COPY_SRC;
-    target.asset_usage = RenderAssetUsages::RENDER_WORLD;
-    let target = images.add(target);
+    let thickness = world
+        .resource_mut::<Assets<Image>>()
+        .add(patina_bevy::uniform_thickness(&THICKNESS));
+    let target = render_target(world, SIZE, SIZE, TextureFormat::Rgba32Float);
     let material = world
         .resource_mut::<Assets<PatinaMaterial>>()
         .add(buffers.material(id, thickness));
@@ -267,35 +211,13 @@ fn render(light: Light) -> Vec<[f32; 4]> {
     // The target is read back every frame. The first frames can be empty (the pipeline, bind
     // groups and meshes become ready over a few frames); the render is done when two
     // consecutive readbacks agree and show the sphere.
-    let frames: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
-    let sink = frames.clone();
-    world
-        .spawn(Readback::texture(target))
-        .observe(move |ev: On<ReadbackComplete>| {
-            sink.lock().unwrap().push(ev.data.clone());
-        });
-
-    for _ in 0..MAX_FRAMES {
-        app.update();
-        let frames = frames.lock().unwrap();
-        if let [.., a, b] = &frames[..] {
-            let covered = texels(b).iter().any(|t| t[3] > 0.0);
-            if covered && a == b {
-                return texels(b);
-            }
-        }
-    }
-    panic!("no stable render of the sphere after {MAX_FRAMES} frames");
-}
-
-fn texels(bytes: &[u8]) -> Vec<[f32; 4]> {
-    assert_eq!(bytes.len(), (SIZE * SIZE * 16) as usize, "readback size");
-    bytes
-        .chunks_exact(16)
-        .map(|t| {
-            core::array::from_fn(|c| f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap()))
-        })
-        .collect()
+    let done = |frames: &[Vec<u8>]| match frames {
+        [.., a, b] => a == b && float_texels(b, SIZE, SIZE).iter().any(|t| t[3] > 0.0),
+        _ => false,
+    };
+    let bytes = render_until(&mut app, target, MAX_FRAMES, done)
+        .unwrap_or_else(|| panic!("no stable render of the sphere after {MAX_FRAMES} frames"));
+    float_texels(&bytes, SIZE, SIZE)
 }
 
 /// World x and y of pixel `(x, y)`'s centre (row 0 at the top).

@@ -40,24 +40,22 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 
-use bevy::app::PluginsState;
-use bevy::asset::RenderAssetUsages;
 use bevy::camera::{Exposure, RenderTarget};
 use bevy::core_pipeline::tonemapping::{DebandDither, Tonemapping};
 use bevy::light::{CascadeShadowConfigBuilder, DirectionalLightShadowMap, GlobalAmbientLight};
 use bevy::prelude::*;
-use bevy::render::gpu_readback::{Readback, ReadbackComplete};
-use bevy::render::render_resource::{TextureFormat, TextureUsages};
-use bevy::render::settings::{Backends, WgpuSettings};
+use bevy::render::render_resource::TextureFormat;
 use bevy::render::storage::ShaderBuffer;
-use bevy::render::RenderPlugin;
-use bevy::window::ExitCondition;
-use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
+use patina_bevy::{PatinaBuffers, PatinaMaterial};
 use patina_core::bsdf::SpecularCoupling;
 use patina_core::materials::{copper_under, Mineral};
 use patina_wgsl::MaterialBuffers;
+
+#[allow(dead_code)]
+#[path = "../examples/support/headless.rs"]
+mod headless;
+use headless::{float_texels, headless_app, render_target, render_until, vulkan_available};
 
 /// The frame, as statue_sun.toml's `resolution`. A row of `Rgba32Float` texels (16 bytes
 /// each) is then 3840 bytes, a multiple of readback's 256-byte row alignment.
@@ -81,30 +79,6 @@ const MAX_FRAMES: usize = 300;
 
 fn data() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
-}
-
-/// True when a Vulkan adapter exists (as in sphere_matches_cpu.rs).
-fn vulkan_available(what: &str) -> bool {
-    let require = std::env::var("PATINA_REQUIRE_GPU").is_ok_and(|v| v == "1");
-    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-    desc.backends = wgpu::Backends::VULKAN;
-    let instance = wgpu::Instance::new(desc);
-    match bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default())) {
-        Ok(_) => true,
-        Err(e) if require => panic!(
-            "{what}: no Vulkan adapter ({e}) and PATINA_REQUIRE_GPU=1; install Mesa's lavapipe \
-             (apt-get install mesa-vulkan-drivers libvulkan1)"
-        ),
-        Err(e) => {
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "NOTICE {what}: skipped, no Vulkan adapter ({e}); set PATINA_REQUIRE_GPU=1 to \
-                 make this an error"
-            );
-            false
-        }
-    }
 }
 
 /// An EXR's first layer: its size and its channels by name, rows top first.
@@ -154,32 +128,7 @@ fn statue_mesh() -> Mesh {
 
 /// Renders the statue with `thickness` and returns `WIDTH × HEIGHT` RGBA texels, rows top first.
 fn render(mesh: Mesh, thickness: Image) -> Vec<[f32; 4]> {
-    let mut app = App::new();
-    app.add_plugins((
-        DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: ExitCondition::DontExit,
-                close_when_requested: false,
-                ..default()
-            })
-            .set(RenderPlugin {
-                render_creation: WgpuSettings {
-                    backends: Some(Backends::VULKAN),
-                    ..default()
-                }
-                .into(),
-                synchronous_pipeline_compilation: true,
-                ..default()
-            }),
-        PatinaPlugin,
-    ));
-    while app.plugins_state() == PluginsState::Adding {
-        bevy::tasks::tick_global_task_pools_on_main_thread();
-    }
-    app.finish();
-    app.cleanup();
-
+    let mut app = headless_app(true);
     let world = app.world_mut();
     // No ambient light (Patina's shader adds none anyway; this keeps the scene honest).
     world.insert_resource(GlobalAmbientLight::NONE);
@@ -193,12 +142,8 @@ fn render(mesh: Mesh, thickness: Image) -> Vec<[f32; 4]> {
     let mut packed = MaterialBuffers::new();
     let id = packed.push(&tarnish).unwrap();
     let buffers = PatinaBuffers::upload(&packed, &mut world.resource_mut::<Assets<ShaderBuffer>>());
-    let mut images = world.resource_mut::<Assets<Image>>();
-    let thickness = images.add(thickness);
-    let mut target = Image::new_target_texture(WIDTH, HEIGHT, TextureFormat::Rgba32Float, None);
-    target.texture_descriptor.usage |= TextureUsages::COPY_SRC;
-    target.asset_usage = RenderAssetUsages::RENDER_WORLD;
-    let target = images.add(target);
+    let thickness = world.resource_mut::<Assets<Image>>().add(thickness);
+    let target = render_target(world, WIDTH, HEIGHT, TextureFormat::Rgba32Float);
     let material = world
         .resource_mut::<Assets<PatinaMaterial>>()
         .add(buffers.material(id, thickness));
@@ -246,36 +191,20 @@ fn render(mesh: Mesh, thickness: Image) -> Vec<[f32; 4]> {
         },
     ));
 
-    let frames: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
-    let sink = frames.clone();
-    world
-        .spawn(Readback::texture(target))
-        .observe(move |ev: On<ReadbackComplete>| {
-            sink.lock().unwrap().push(ev.data.clone());
-        });
-    for _ in 0..MAX_FRAMES {
-        app.update();
-        let frames = frames.lock().unwrap();
-        if let [.., a, b] = &frames[..] {
-            let image = texels(b);
-            // Drawn and lit: the shadow map and the material are in.
-            let lit = image.iter().any(|t| t[3] > 0.0 && t[0] > 0.0);
-            if lit && a == b {
-                return image;
-            }
+    // Done when two consecutive readbacks agree and the statue is drawn and lit (the shadow
+    // map and the material are in).
+    let done = |frames: &[Vec<u8>]| match frames {
+        [.., a, b] => {
+            a == b
+                && float_texels(b, WIDTH, HEIGHT)
+                    .iter()
+                    .any(|t| t[3] > 0.0 && t[0] > 0.0)
         }
-    }
-    panic!("no stable render of the statue after {MAX_FRAMES} frames");
-}
-
-fn texels(bytes: &[u8]) -> Vec<[f32; 4]> {
-    assert_eq!(bytes.len(), (WIDTH * HEIGHT * 16) as usize, "readback size");
-    bytes
-        .chunks_exact(16)
-        .map(|t| {
-            core::array::from_fn(|c| f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap()))
-        })
-        .collect()
+        _ => false,
+    };
+    let bytes = render_until(&mut app, target, MAX_FRAMES, done)
+        .unwrap_or_else(|| panic!("no stable render of the statue after {MAX_FRAMES} frames"));
+    float_texels(&bytes, WIDTH, HEIGHT)
 }
 
 #[test]
