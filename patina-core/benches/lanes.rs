@@ -16,12 +16,13 @@
 
 use divan::black_box;
 use glam::{Vec2, Vec3};
-use patina_core::bsdf::{
-    LanesBsdf, LayeredBsdf, LayeredMaterial, SpecularCoupling, Substrate, Vec3s, LANES,
-};
+use patina_core::bsdf::{LanesBsdf, LayeredBsdf, Vec3s, LANES};
 use patina_core::km::{Km, Optics};
 use patina_core::lanes::OpticsLanes;
-use patina_core::materials;
+
+#[path = "support/stream.rs"]
+mod stream;
+use stream::{direction, hash01, layered, thickness};
 
 fn main() {
     divan::main();
@@ -31,27 +32,6 @@ fn main() {
 const POINTS: usize = 1024;
 /// Batches in the stream (a power of two: the index wraps with a mask).
 const BATCHES: usize = POINTS / LANES;
-
-/// A uniform number in `[0, 1)` from `(i, k)`: SplitMix64's finaliser over both.
-fn hash01(i: usize, k: usize) -> f32 {
-    let mut z = (i as u64) << 8 | k as u64;
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 40) as f32 / (1u64 << 24) as f32
-}
-
-/// A direction in the upper hemisphere from two uniform numbers (up to 85° from the normal).
-fn direction(a: f32, b: f32) -> Vec3 {
-    let theta = a * 85f32.to_radians();
-    let phi = b * core::f32::consts::TAU;
-    Vec3::new(
-        theta.sin() * phi.cos(),
-        theta.sin() * phi.sin(),
-        theta.cos(),
-    )
-}
 
 /// One batch: its material and, per lane, thicknesses (µm, bottom first), directions and
 /// random numbers, structure of arrays.
@@ -87,13 +67,7 @@ fn batches(layers: &[usize]) -> Vec<Batch> {
             for l in 0..LANES {
                 let i = b * LANES + l;
                 for (k, d) in batch.thickness.iter_mut().enumerate() {
-                    let absent = hash01(i, 10 + k) < 0.25;
-                    let scale = if k == 0 { 2.0 } else { 40.0 };
-                    d[l] = if k >= layers[material] || absent {
-                        0.0
-                    } else {
-                        scale * hash01(i, 20 + k)
-                    };
+                    d[l] = thickness(i, k, layers[material]);
                 }
                 batch.wo.set(l, direction(hash01(i, 1), hash01(i, 2)));
                 batch.wi.set(l, direction(hash01(i, 3), hash01(i, 4)));
@@ -104,49 +78,6 @@ fn batches(layers: &[usize]) -> Vec<Batch> {
             batch
         })
         .collect()
-}
-
-/// `varying.rs`'s eight layered materials, and how many layers each has.
-fn layered() -> (Vec<LayeredMaterial<Vec3>>, Vec<usize>) {
-    let copper = materials::copper().substrate();
-    let (cuprite, brochantite) = (
-        materials::cuprite().layer(),
-        materials::brochantite().layer(),
-    );
-    let mut out = Vec::new();
-    for c in [
-        SpecularCoupling::DorseyHanrahan,
-        SpecularCoupling::Pharr,
-        SpecularCoupling::RatioSquared,
-        SpecularCoupling::Physical,
-    ] {
-        out.push(LayeredMaterial::new(copper, &[cuprite, brochantite], c));
-    }
-    let physical = SpecularCoupling::Physical;
-    out.push(LayeredMaterial::new(
-        copper,
-        &[
-            cuprite,
-            materials::antlerite().layer(),
-            brochantite,
-            materials::black_crust().layer(),
-        ],
-        physical,
-    ));
-    out.push(LayeredMaterial::new(copper, &[cuprite], physical));
-    out.push(LayeredMaterial::new(
-        copper,
-        &[cuprite, materials::atacamite().layer()],
-        physical,
-    ));
-    out.push(LayeredMaterial::new(
-        Substrate::diffuse([1.0, 1.0, 1.0]),
-        &[brochantite],
-        physical,
-    ));
-    let materials: Vec<_> = out.into_iter().map(Result::unwrap).collect();
-    let layers = materials.iter().map(LayeredMaterial::layer_count).collect();
-    (materials, layers)
 }
 
 /// `varying.rs`'s KM stacks: eight of three layers with K and S from a hash, and their

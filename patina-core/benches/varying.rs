@@ -26,6 +26,10 @@ use patina_core::bsdf::{LayeredBsdf, LayeredMaterial, SpecularCoupling, Substrat
 use patina_core::km::{Km, Optics};
 use patina_core::materials;
 
+#[path = "support/stream.rs"]
+mod stream;
+use stream::{direction, hash01, layered, thickness};
+
 fn main() {
     divan::main();
 }
@@ -46,42 +50,12 @@ struct Point {
     u: Vec2,
 }
 
-/// A uniform number in `[0, 1)` from `(i, k)`: SplitMix64's finaliser over both.
-fn hash01(i: usize, k: usize) -> f32 {
-    let mut z = (i as u64) << 8 | k as u64;
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 40) as f32 / (1u64 << 24) as f32
-}
-
-/// A direction in the upper hemisphere from two uniform numbers (up to 85° from the normal).
-fn direction(a: f32, b: f32) -> Vec3 {
-    let theta = a * 85f32.to_radians();
-    let phi = b * core::f32::consts::TAU;
-    Vec3::new(
-        theta.sin() * phi.cos(),
-        theta.sin() * phi.sin(),
-        theta.cos(),
-    )
-}
-
 /// The stream, for materials of `layers[m]` layers each.
 fn points(layers: &[usize]) -> Vec<Point> {
     (0..POINTS)
         .map(|i| {
             let material = (hash01(i, 0) * layers.len() as f32) as usize;
-            // Cuprite up to 2 µm at the bottom; the layers above it up to 40 µm.
-            let thickness = core::array::from_fn(|l| {
-                let absent = hash01(i, 10 + l) < 0.25;
-                let scale = if l == 0 { 2.0 } else { 40.0 };
-                if l >= layers[material] || absent {
-                    0.0
-                } else {
-                    scale * hash01(i, 20 + l)
-                }
-            });
+            let thickness = core::array::from_fn(|l| thickness(i, l, layers[material]));
             Point {
                 material,
                 thickness,
@@ -92,49 +66,6 @@ fn points(layers: &[usize]) -> Vec<Point> {
             }
         })
         .collect()
-}
-
-/// The eight layered materials, and how many layers each has.
-fn layered() -> (Vec<LayeredMaterial<Vec3>>, Vec<usize>) {
-    let copper = materials::copper().substrate();
-    let (cuprite, brochantite) = (
-        materials::cuprite().layer(),
-        materials::brochantite().layer(),
-    );
-    let mut out = Vec::new();
-    for c in [
-        SpecularCoupling::DorseyHanrahan,
-        SpecularCoupling::Pharr,
-        SpecularCoupling::RatioSquared,
-        SpecularCoupling::Physical,
-    ] {
-        out.push(LayeredMaterial::new(copper, &[cuprite, brochantite], c));
-    }
-    let physical = SpecularCoupling::Physical;
-    out.push(LayeredMaterial::new(
-        copper,
-        &[
-            cuprite,
-            materials::antlerite().layer(),
-            brochantite,
-            materials::black_crust().layer(),
-        ],
-        physical,
-    ));
-    out.push(LayeredMaterial::new(copper, &[cuprite], physical));
-    out.push(LayeredMaterial::new(
-        copper,
-        &[cuprite, materials::atacamite().layer()],
-        physical,
-    ));
-    out.push(LayeredMaterial::new(
-        Substrate::diffuse([1.0, 1.0, 1.0]),
-        &[brochantite],
-        physical,
-    ));
-    let materials: Vec<_> = out.into_iter().map(Result::unwrap).collect();
-    let layers = materials.iter().map(LayeredMaterial::layer_count).collect();
-    (materials, layers)
 }
 
 /// Bare copper at four roughnesses (GGX alpha 0.05 to 0.6), no layers.
