@@ -127,6 +127,7 @@ fn json_chunk(glb: &[u8]) -> String {
 }
 
 #[test]
+#[ignore = "slow tier (10 s): .ci/run runs it, `cargo test --workspace -- --ignored`"]
 fn thin_film_iridescence_is_written_only_where_the_film_is_coherent() {
     let scene = Scene::load(&data("statue_export.toml")).unwrap();
     let dir = fresh_dir("film");
