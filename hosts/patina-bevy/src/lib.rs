@@ -8,6 +8,7 @@
 //!
 //! ```no_run
 //! use bevy::prelude::*;
+//! use bevy::render::storage::ShaderBuffer;
 //! use patina_bevy::{PatinaBuffers, PatinaMaterial, PatinaPlugin};
 //! use patina_core::bsdf::SpecularCoupling;
 //! use patina_core::materials::{copper_under, Mineral};
@@ -17,7 +18,7 @@
 //!     mut commands: Commands,
 //!     mut meshes: ResMut<Assets<Mesh>>,
 //!     mut images: ResMut<Assets<Image>>,
-//!     mut shader_buffers: ResMut<Assets<bevy::render::storage::ShaderBuffer>>,
+//!     mut shader_buffers: ResMut<Assets<ShaderBuffer>>,
 //!     mut materials: ResMut<Assets<PatinaMaterial>>,
 //! ) {
 //!     let tarnish =
@@ -26,7 +27,8 @@
 //!     let mut packed = MaterialBuffers::new();
 //!     let id = packed.push(&tarnish).unwrap();
 //!     let buffers = PatinaBuffers::upload(&packed, &mut shader_buffers);
-//!     // 0.8 µm of cuprite on the copper, 12 µm of brochantite over it, everywhere.
+//!     // µm per layer, bottom first, everywhere; patina_bevy::read_thickness_map reads the
+//!     // thickness_<object>_<age>y.exr that `patina age` writes.
 //!     let thickness = images.add(patina_bevy::uniform_thickness(&[0.8, 12.0]));
 //!     commands.spawn((
 //!         Mesh3d(meshes.add(Sphere::new(1.0).mesh().ico(6).unwrap())),
@@ -34,10 +36,12 @@
 //!     ));
 //! }
 //!
-//! App::new()
-//!     .add_plugins((DefaultPlugins, PatinaPlugin))
-//!     .add_systems(Startup, setup)
-//!     .run();
+//! fn main() {
+//!     App::new()
+//!         .add_plugins((DefaultPlugins, PatinaPlugin))
+//!         .add_systems(Startup, setup)
+//!         .run();
+//! }
 //! ```
 //!
 //! # Why `Material`, not `ExtendedMaterial<StandardMaterial>`
