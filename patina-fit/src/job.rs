@@ -233,6 +233,27 @@ pub fn run(job: &FitJob) -> Result<FitReport, FitError> {
     })
 }
 
+/// How the summary states an environment's age: dated, bounded below (saturated colours),
+/// unconstrained, or an open interval.
+fn age_phrase(a: &AgeEstimate, max_years: f32) -> String {
+    // Below this the lower end prints as 0.0: the interval then starts at the exposure.
+    const FROM_EXPOSURE: f32 = 0.05;
+    match a.years {
+        Some(y) => format!(
+            "{y:.1} years (1-sigma {:.1}-{:.1}; texel spread {:.1})",
+            a.interval[0], a.interval[1], a.spread
+        ),
+        None if a.interval[1] >= max_years && a.interval[0] < FROM_EXPOSURE => {
+            format!("not dated: no age in 0-{max_years:.0} years is preferred")
+        }
+        None if a.interval[1] >= max_years => format!(
+            "not dated: at least {:.1} years (the colours have saturated)",
+            a.interval[0]
+        ),
+        None => format!("not dated: {:.1}-{:.1} years", a.interval[0], a.interval[1]),
+    }
+}
+
 impl FitReport {
     /// A human-readable summary: fit quality, the environments' ages, the projections.
     #[must_use]
@@ -259,17 +280,7 @@ impl FitReport {
         );
         let _ = writeln!(s, "  environment  residual (object / per texel)  age");
         for (k, a) in self.ages.iter().enumerate() {
-            let years = match a.years {
-                Some(y) => format!(
-                    "{y:.1} years (1-sigma {:.1}-{:.1}; texel spread {:.1})",
-                    a.interval[0], a.interval[1], a.spread
-                ),
-                None if a.interval[1] >= AgeOptions::default().max_years => format!(
-                    "not dated: at least {:.1} years (the colours have saturated)",
-                    a.interval[0]
-                ),
-                None => format!("not dated: {:.1}-{:.1} years", a.interval[0], a.interval[1]),
-            };
+            let years = age_phrase(a, AgeOptions::default().max_years);
             let _ = writeln!(
                 s,
                 "  {}{:8} {:.4} / {:.4}   {years}",
@@ -300,5 +311,45 @@ impl FitReport {
             self.seconds[0], self.seconds[1], self.seconds[2]
         );
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn estimate(years: Option<f32>, interval: [f32; 2]) -> AgeEstimate {
+        AgeEstimate {
+            environment: Environment::Urban,
+            years,
+            best_years: interval[0],
+            interval,
+            spread: 0.5,
+            texel_median: None,
+            std_error: 0.0,
+            trimmed_mean: 0.0,
+            counts: [0, 0],
+            residual: 0.2,
+            texel_residual: 0.0,
+            texels: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn an_unconstrained_age_is_not_called_saturated() {
+        let max = 300.0;
+        assert!(age_phrase(&estimate(Some(8.0), [7.5, 8.6]), max).starts_with("8.0 years"));
+        let saturated = age_phrase(&estimate(None, [13.2, max]), max);
+        assert!(saturated.contains("at least 13.2 years"), "{saturated}");
+        // From the exposure to the oldest age considered: the colours say nothing of the age.
+        let open = age_phrase(&estimate(None, [0.0, max]), max);
+        assert!(
+            open.contains("no age in 0-300 years") && !open.contains("at least"),
+            "{open}"
+        );
+        assert_eq!(
+            age_phrase(&estimate(None, [2.0, 40.0]), max),
+            "not dated: 2.0-40.0 years"
+        );
     }
 }
