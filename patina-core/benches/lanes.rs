@@ -17,12 +17,12 @@
 use divan::black_box;
 use glam::{Vec2, Vec3};
 use patina_core::bsdf::{LanesBsdf, LayeredBsdf, Vec3s, LANES};
-use patina_core::km::{Km, Optics};
+use patina_core::km::Optics;
 use patina_core::lanes::OpticsLanes;
 
 #[path = "support/stream.rs"]
 mod stream;
-use stream::{direction, hash01, layered, thickness};
+use stream::{direction, hash01, km_stacks, layered, thickness};
 
 fn main() {
     divan::main();
@@ -78,27 +78,6 @@ fn batches(layers: &[usize]) -> Vec<Batch> {
             batch
         })
         .collect()
-}
-
-/// `varying.rs`'s KM stacks: eight of three layers with K and S from a hash, and their
-/// substrates.
-fn km_stacks() -> (Vec<[Km<Vec3>; 3]>, Vec<Optics<Vec3>>) {
-    let stacks = (0..8)
-        .map(|m| {
-            core::array::from_fn(|l| {
-                let k = Vec3::new(
-                    0.01 + 30.0 * hash01(m, 30 + l),
-                    0.01 + 30.0 * hash01(m, 40 + l),
-                    0.01 + 30.0 * hash01(m, 50 + l),
-                );
-                Km::new(k, Vec3::splat(0.1 + hash01(m, 60 + l))).unwrap()
-            })
-        })
-        .collect();
-    let substrates = (0..8)
-        .map(|m| Optics::opaque(Vec3::splat(0.3 + 0.6 * hash01(m, 70))))
-        .collect();
-    (stacks, substrates)
 }
 
 /// The KM fold of three layers over a substrate, one point per call.

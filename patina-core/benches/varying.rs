@@ -23,12 +23,12 @@
 use divan::black_box;
 use glam::{Vec2, Vec3};
 use patina_core::bsdf::{LayeredBsdf, LayeredMaterial, SpecularCoupling, Substrate};
-use patina_core::km::{Km, Optics};
+use patina_core::km::Optics;
 use patina_core::materials;
 
 #[path = "support/stream.rs"]
 mod stream;
-use stream::{direction, hash01, layered, thickness};
+use stream::{direction, hash01, km_stacks, layered, thickness};
 
 fn main() {
     divan::main();
@@ -99,21 +99,7 @@ fn bsdfs<'a>(
 /// the thicknesses of each call read from memory (eight stacks, 1024 thickness triples).
 #[divan::bench(sample_size = 1024, sample_count = 200)]
 fn km_stack3_rgb(b: divan::Bencher) {
-    let stacks: Vec<[Km<Vec3>; 3]> = (0..8)
-        .map(|m| {
-            core::array::from_fn(|l| {
-                let k = Vec3::new(
-                    0.01 + 30.0 * hash01(m, 30 + l),
-                    0.01 + 30.0 * hash01(m, 40 + l),
-                    0.01 + 30.0 * hash01(m, 50 + l),
-                );
-                Km::new(k, Vec3::splat(0.1 + hash01(m, 60 + l))).unwrap()
-            })
-        })
-        .collect();
-    let substrates: Vec<Optics<Vec3>> = (0..8)
-        .map(|m| Optics::opaque(Vec3::splat(0.3 + 0.6 * hash01(m, 70))))
-        .collect();
+    let (stacks, substrates) = km_stacks();
     let pts = points(&[3; 8]);
     let mut i = 0usize;
     b.bench_local(|| {

@@ -4,6 +4,7 @@
 
 use glam::Vec3;
 use patina_core::bsdf::{LayeredMaterial, SpecularCoupling, Substrate};
+use patina_core::km::{Km, Optics};
 use patina_core::materials;
 
 /// A uniform number in `[0, 1)` from `(i, k)`: SplitMix64's finaliser over both.
@@ -80,4 +81,24 @@ pub fn layered() -> (Vec<LayeredMaterial<Vec3>>, Vec<usize>) {
     let materials: Vec<_> = out.into_iter().map(Result::unwrap).collect();
     let layers = materials.iter().map(LayeredMaterial::layer_count).collect();
     (materials, layers)
+}
+
+/// Eight KM stacks of three layers with K and S from a hash, and their substrates.
+pub fn km_stacks() -> (Vec<[Km<Vec3>; 3]>, Vec<Optics<Vec3>>) {
+    let stacks = (0..8)
+        .map(|m| {
+            core::array::from_fn(|l| {
+                let k = Vec3::new(
+                    0.01 + 30.0 * hash01(m, 30 + l),
+                    0.01 + 30.0 * hash01(m, 40 + l),
+                    0.01 + 30.0 * hash01(m, 50 + l),
+                );
+                Km::new(k, Vec3::splat(0.1 + hash01(m, 60 + l))).unwrap()
+            })
+        })
+        .collect();
+    let substrates = (0..8)
+        .map(|m| Optics::opaque(Vec3::splat(0.3 + 0.6 * hash01(m, 70))))
+        .collect();
+    (stacks, substrates)
 }
