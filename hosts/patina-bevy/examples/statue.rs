@@ -26,7 +26,7 @@ use bevy::camera::{Exposure, Hdr, RenderTarget};
 use bevy::core_pipeline::prepass::DepthPrepass;
 use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::core_pipeline::Skybox;
-use bevy::light::{CascadeShadowConfigBuilder, GeneratedEnvironmentMapLight, GlobalAmbientLight};
+use bevy::light::{GeneratedEnvironmentMapLight, GlobalAmbientLight};
 use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use bevy::render::storage::ShaderBuffer;
@@ -40,14 +40,12 @@ use patina_wgsl::MaterialBuffers;
 mod headless;
 #[path = "support/obj_mesh.rs"]
 mod obj_mesh;
+#[allow(dead_code)]
+#[path = "support/statue_scene.rs"]
+mod statue_scene;
 use headless::{headless_app, render_target, render_until};
+use statue_scene::{EYE, TARGET, VFOV_DEGREES};
 
-/// The camera and sun of `examples/scenes/statue.toml`.
-const EYE: Vec3 = Vec3::new(1.6, 1.35, 4.2);
-const TARGET: Vec3 = Vec3::new(0.0, 0.92, 0.0);
-const VFOV_DEGREES: f32 = 30.0;
-const SUN_DIRECTION: Vec3 = Vec3::new(-0.5, -0.7, -0.5);
-const SUN_IRRADIANCE: [f32; 3] = [3.2, 3.0, 2.7];
 /// Cube face side for the HDRI (a power of two, as Bevy's runtime filtering needs).
 const CUBE_FACE: usize = 512;
 
@@ -122,27 +120,7 @@ fn setup(world: &mut World, inputs: Inputs, target: Option<Handle<Image>>) {
     // All of the ambient light comes from the environment map.
     world.insert_resource(GlobalAmbientLight::NONE);
 
-    // Bevy's directional light is colour × illuminance: the largest channel is the
-    // illuminance, the colour the ratios. At an exposure of 1 (EV100 = -log2 1.2) Bevy's
-    // radiance is in the reference tracer's units (W/m²/sr for the HDRI's values).
-    let [r, g, b] = SUN_IRRADIANCE;
-    world.spawn((
-        DirectionalLight {
-            illuminance: r,
-            color: Color::linear_rgb(1.0, g / r, b / r),
-            shadow_maps_enabled: true,
-            ..default()
-        },
-        Transform::default().looking_to(SUN_DIRECTION.normalize(), Vec3::Y),
-        CascadeShadowConfigBuilder {
-            num_cascades: 1,
-            minimum_distance: 2.5,
-            maximum_distance: 6.5,
-            first_cascade_far_bound: 6.5,
-            overlap_proportion: 0.0,
-        }
-        .build(),
-    ));
+    statue_scene::spawn_sun(world, 1.0);
     let mut camera = world.spawn((
         Camera3d::default(),
         Hdr,

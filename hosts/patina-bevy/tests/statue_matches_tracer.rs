@@ -43,7 +43,7 @@ use std::path::{Path, PathBuf};
 
 use bevy::camera::{Exposure, RenderTarget};
 use bevy::core_pipeline::tonemapping::{DebandDither, Tonemapping};
-use bevy::light::{CascadeShadowConfigBuilder, DirectionalLightShadowMap, GlobalAmbientLight};
+use bevy::light::{DirectionalLightShadowMap, GlobalAmbientLight};
 use bevy::prelude::*;
 use bevy::render::render_resource::TextureFormat;
 use bevy::render::storage::ShaderBuffer;
@@ -56,17 +56,15 @@ use patina_wgsl::MaterialBuffers;
 #[path = "../examples/support/headless.rs"]
 mod headless;
 use headless::{float_texels, headless_app, render_target, render_until, vulkan_available};
+#[allow(dead_code)]
+#[path = "../examples/support/statue_scene.rs"]
+mod statue_scene;
+use statue_scene::{EYE, TARGET, VFOV_DEGREES};
 
 /// The frame, as statue_sun.toml's `resolution`. A row of `Rgba32Float` texels (16 bytes
 /// each) is then 3840 bytes, a multiple of readback's 256-byte row alignment.
 const WIDTH: u32 = 240;
 const HEIGHT: u32 = 320;
-/// The camera and the sun of statue_sun.toml.
-const EYE: Vec3 = Vec3::new(1.6, 1.35, 4.2);
-const TARGET: Vec3 = Vec3::new(0.0, 0.92, 0.0);
-const VFOV_DEGREES: f32 = 30.0;
-const SUN_DIRECTION: Vec3 = Vec3::new(-0.5, -0.7, -0.5);
-const SUN_IRRADIANCE: [f32; 3] = [3.2, 3.0, 2.7];
 /// A factor on the sun, 1 but to check by hand that the test fails (see the module docs).
 const LIGHT_SCALE: f32 = 1.0;
 /// Ages in years, as the data files name them.
@@ -150,26 +148,7 @@ fn render(mesh: Mesh, thickness: Image) -> Vec<[f32; 4]> {
     let mesh = world.resource_mut::<Assets<Mesh>>().add(mesh);
     world.spawn((Mesh3d(mesh), MeshMaterial3d(material)));
 
-    // Bevy's directional light: colour × illuminance, linear. The largest channel is the
-    // illuminance, the colour the ratios.
-    let [r, g, b] = SUN_IRRADIANCE.map(|c| c * LIGHT_SCALE);
-    world.spawn((
-        DirectionalLight {
-            illuminance: r,
-            color: Color::linear_rgb(1.0, g / r, b / r),
-            shadow_maps_enabled: true,
-            ..default()
-        },
-        Transform::default().looking_to(SUN_DIRECTION.normalize(), Vec3::Y),
-        CascadeShadowConfigBuilder {
-            num_cascades: 1,
-            minimum_distance: 2.5,
-            maximum_distance: 6.5,
-            first_cascade_far_bound: 6.5,
-            overlap_proportion: 0.0,
-        }
-        .build(),
-    ));
+    statue_scene::spawn_sun(world, LIGHT_SCALE);
     world.spawn((
         Camera3d::default(),
         Camera {
