@@ -556,6 +556,8 @@ mod tests {
         // (0.05-3 µm cuprite, 0.05-100 µm top) for every top and coupling. The colours come
         // from the exact forward model, so each has a perfect fit at its own thicknesses.
         let cases = [
+            // The case the issue reported (it came back as (1.77, 0.15), residual 0.015).
+            (Mineral::Brochantite, SpecularCoupling::Physical, [0.5, 0.5]),
             (Mineral::Antlerite, SpecularCoupling::Physical, [0.5, 0.5]),
             (
                 Mineral::BlackCrust,
