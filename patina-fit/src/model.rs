@@ -138,6 +138,14 @@ pub struct ForwardModel {
     stack: Stack,
     material: LayeredMaterial<Vec3>,
     nodes: Vec<Node>,
+    /// The `μo` nodes as directions `wo`, with their weights (the outer quadrature alone, for
+    /// [`Gloss::Excluded`]).
+    views: [(Vec3, f32); MU_NODES],
+}
+
+/// The outgoing direction at `μo = mu` in the quadrature's plane.
+fn view_at(mu: f32) -> Vec3 {
+    Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu)
 }
 
 fn layer_preset(m: Mineral) -> Result<materials::LayerPreset, FitError> {
@@ -221,8 +229,9 @@ impl ForwardModel {
         let components = alphas.len() + 1; // + the cosine density
         let m = SAMPLES_PER_COMPONENT;
         let mut nodes = Vec::with_capacity(MU_NODES * components * m);
-        for (mu, w_mu) in mu_nodes() {
-            let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+        let mu = mu_nodes();
+        for &(mu, w_mu) in &mu {
+            let wo = view_at(mu);
             let density = |wi: Vec3| -> f32 {
                 let h = (wo + wi).normalize_or(Vec3::Z);
                 let ggx: f32 = alphas
@@ -263,6 +272,7 @@ impl ForwardModel {
             stack,
             material,
             nodes,
+            views: mu.map(|(mu, w)| (view_at(mu), w)),
         })
     }
 
@@ -299,11 +309,10 @@ impl ForwardModel {
                 acc
             }
             // The body's directional albedo is exact (patina-core's diffuse term), so only the
-            // outgoing directions need the quadrature: the same cosine-weighted strata.
+            // outgoing directions need the quadrature: the same Gauss-Legendre nodes in μo.
             Gloss::Excluded => {
                 let mut acc = Vec3::ZERO;
-                for (mu, w) in mu_nodes() {
-                    let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+                for &(wo, w) in &self.views {
                     acc += bsdf.diffuse_albedo(wo) * w;
                 }
                 acc
