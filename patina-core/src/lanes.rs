@@ -148,21 +148,7 @@ impl OpticsLanes {
     #[inline]
     #[must_use]
     pub fn over(self, below: OpticsLanes) -> OpticsLanes {
-        let mut out = self;
-        for c in 0..3 {
-            for h in 0..LANES / 4 {
-                let load = |o: &OpticsLanes| Optics4 {
-                    r: load4(o.r.channel(c), h),
-                    r_below: load4(o.r_below.channel(c), h),
-                    t: load4(o.t.channel(c), h),
-                };
-                let v = over4(load(&self), load(&below));
-                store4(v.r, out.r.channel_mut(c), h);
-                store4(v.r_below, out.r_below.channel_mut(c), h);
-                store4(v.t, out.t.channel_mut(c), h);
-            }
-        }
-        out
+        Self::stack(below, [self])
     }
 
     /// [`Optics::stack`] lane by lane: `layers`, listed **bottom first**, folded onto
