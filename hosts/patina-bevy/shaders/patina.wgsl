@@ -183,6 +183,9 @@ fn patina_bevy_environment(
     p: vec3<f32>,
     ranges: ptr<function, ClusterableObjectIndexRanges>,
 ) -> vec3<f32> {
+    // compute_radiances' `found_diffuse_indirect`: true skips its irradiance-map lookup, which
+    // only the body's call needs.
+    const SPECULAR_ONLY: bool = true;
     var input: LayerLightingInput;
     input.N = n;
     input.R = reflect(-v, n);
@@ -201,14 +204,14 @@ fn patina_bevy_environment(
             let alpha = max(patina_bevy_lobe_alpha(l), PATINA_ALPHA_MIN);
             input.roughness = alpha;
             input.perceptual_roughness = sqrt(alpha);
-            let radiance = compute_radiances(input, ranges, p, false).radiance;
+            let radiance = compute_radiances(input, ranges, p, SPECULAR_ONLY).radiance;
             total += patina_bevy_lobe_albedo(bsdf, l, wo, xyo.w) * (radiance * keep);
         }
     }
     if bsdf.film_c > 0.0 {
         input.roughness = bsdf.film_alpha;
         input.perceptual_roughness = sqrt(bsdf.film_alpha);
-        total += patina_bevy_film_albedo(bsdf, wo) * compute_radiances(input, ranges, p, false).radiance;
+        total += patina_bevy_film_albedo(bsdf, wo) * compute_radiances(input, ranges, p, SPECULAR_ONLY).radiance;
     }
     return total;
 }
