@@ -92,7 +92,7 @@ fn store4(v: F4, a: &mut F32s, h: usize) {
 impl Vec3s {
     /// Channel `c` (0, 1, 2: `x`, `y`, `z`).
     #[inline(always)]
-    fn channel(&self, c: usize) -> &F32s {
+    pub(crate) fn channel(&self, c: usize) -> &F32s {
         match c {
             0 => &self.x,
             1 => &self.y,
@@ -101,7 +101,7 @@ impl Vec3s {
     }
 
     #[inline(always)]
-    fn channel_mut(&mut self, c: usize) -> &mut F32s {
+    pub(crate) fn channel_mut(&mut self, c: usize) -> &mut F32s {
         match c {
             0 => &mut self.x,
             1 => &mut self.y,

@@ -356,6 +356,231 @@ impl F4 {
     }
 }
 
+/// A lane mask of [`F4`]: all bits set in a lane where a comparison held, none elsewhere.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct M4(F4);
+
+macro_rules! compare {
+    ($name:ident, $op:tt, $sse:ident) => {
+        #[doc = concat!("Lane-wise `self ", stringify!($op), " o` (false where either is NaN).")]
+        #[inline(always)]
+        pub(crate) fn $name(self, o: F4) -> M4 {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: SSE2 is part of the x86-64 baseline.
+            unsafe {
+                M4(F4(sse::$sse(self.0, o.0)))
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            M4(F4(core::array::from_fn(|i| {
+                f32::from_bits(if self.0[i] $op o.0[i] { u32::MAX } else { 0 })
+            })))
+        }
+    };
+}
+
+impl F4 {
+    compare!(gt, >, _mm_cmpgt_ps);
+    compare!(ge, >=, _mm_cmpge_ps);
+    compare!(lt, <, _mm_cmplt_ps);
+    compare!(le, <=, _mm_cmple_ps);
+}
+
+impl M4 {
+    /// Lane-wise and.
+    #[inline(always)]
+    pub(crate) fn and(self, o: M4) -> M4 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline.
+        unsafe {
+            M4(F4(sse::_mm_and_ps(self.0 .0, o.0 .0)))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        M4(F4(core::array::from_fn(|i| {
+            f32::from_bits(self.0 .0[i].to_bits() & o.0 .0[i].to_bits())
+        })))
+    }
+
+    /// `if_true` in the lanes of the mask, `if_false` in the others.
+    #[inline(always)]
+    pub(crate) fn select(self, if_true: F4, if_false: F4) -> F4 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline.
+        unsafe {
+            let m = self.0 .0;
+            F4(sse::_mm_or_ps(
+                sse::_mm_and_ps(m, if_true.0),
+                sse::_mm_andnot_ps(m, if_false.0),
+            ))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        F4(core::array::from_fn(|i| {
+            if self.0 .0[i].to_bits() != 0 {
+                if_true.0[i]
+            } else {
+                if_false.0[i]
+            }
+        }))
+    }
+
+    /// Bit `i` set where lane `i` is in the mask.
+    #[inline(always)]
+    pub(crate) fn bits(self) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline; MOVMSKPS returns a 4-bit mask.
+        unsafe {
+            sse::_mm_movemask_ps(self.0 .0) as u32
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let mut m = 0;
+            for (i, a) in self.0 .0.iter().enumerate() {
+                if a.to_bits() != 0 {
+                    m |= 1 << i;
+                }
+            }
+            m
+        }
+    }
+
+    /// The mask of the lanes whose bit `i` is set in `bits`.
+    #[inline(always)]
+    pub(crate) fn from_bits(bits: u32) -> M4 {
+        let lane = |i: u32| f32::from_bits(if bits & (1 << i) != 0 { u32::MAX } else { 0 });
+        M4(F4::new([lane(0), lane(1), lane(2), lane(3)]))
+    }
+}
+
+/// Eight lanes as two [`F4`]: one value per shading point of a batch of eight (the lane-wise
+/// BSDF's width), with the IEEE operations of the scalar code, lane by lane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct F8(pub(crate) [F4; 2]);
+
+/// A lane mask of [`F8`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct M8([M4; 2]);
+
+macro_rules! lanewise_op8 {
+    ($trait:ident, $fn:ident, $op:tt) => {
+        impl $trait for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $fn(self, o: F8) -> F8 {
+                F8([self.0[0] $op o.0[0], self.0[1] $op o.0[1]])
+            }
+        }
+        impl $trait<f32> for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $fn(self, o: f32) -> F8 {
+                let o = F4::splat(o);
+                F8([self.0[0] $op o, self.0[1] $op o])
+            }
+        }
+    };
+}
+lanewise_op8!(Add, add, +);
+lanewise_op8!(Sub, sub, -);
+lanewise_op8!(Mul, mul, *);
+lanewise_op8!(Div, div, /);
+
+macro_rules! compare8 {
+    ($($name:ident),*) => {
+        $(
+            #[doc = concat!("[`F4::", stringify!($name), "`] over eight lanes.")]
+            #[inline(always)]
+            pub(crate) fn $name(self, o: F8) -> M8 {
+                M8([self.0[0].$name(o.0[0]), self.0[1].$name(o.0[1])])
+            }
+        )*
+    };
+}
+
+impl F8 {
+    /// The eight lanes of `a`.
+    #[inline(always)]
+    pub(crate) fn load(a: &[f32; 8]) -> F8 {
+        F8([
+            F4::new([a[0], a[1], a[2], a[3]]),
+            F4::new([a[4], a[5], a[6], a[7]]),
+        ])
+    }
+
+    /// The lanes as an array.
+    #[inline(always)]
+    pub(crate) fn to_array(self) -> [f32; 8] {
+        let (a, b) = (self.0[0].to_array(), self.0[1].to_array());
+        [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]]
+    }
+
+    /// The same value in every lane.
+    #[inline(always)]
+    pub(crate) fn splat(v: f32) -> F8 {
+        F8([F4::splat(v); 2])
+    }
+
+    /// [`F4::max`] over eight lanes.
+    #[inline(always)]
+    pub(crate) fn max(self, v: f32) -> F8 {
+        F8([self.0[0].max(v), self.0[1].max(v)])
+    }
+
+    /// [`F4::min`] over eight lanes.
+    #[inline(always)]
+    pub(crate) fn min(self, v: f32) -> F8 {
+        F8([self.0[0].min(v), self.0[1].min(v)])
+    }
+
+    /// [`F4::clamp_keep_nan`] over eight lanes.
+    #[inline(always)]
+    pub(crate) fn clamp_keep_nan(self, lo: f32, hi: f32) -> F8 {
+        F8([
+            self.0[0].clamp_keep_nan(lo, hi),
+            self.0[1].clamp_keep_nan(lo, hi),
+        ])
+    }
+
+    /// [`F4::sqrt`] over eight lanes.
+    #[inline(always)]
+    pub(crate) fn sqrt(self) -> F8 {
+        F8([self.0[0].sqrt(), self.0[1].sqrt()])
+    }
+
+    compare8!(gt, ge, lt, le);
+}
+
+impl M8 {
+    /// Lane `i` set where `b[i]`.
+    #[inline(always)]
+    pub(crate) fn from_bools(b: &[bool; 8]) -> M8 {
+        let mut bits = 0u32;
+        for (i, &x) in b.iter().enumerate() {
+            bits |= u32::from(x) << i;
+        }
+        M8([M4::from_bits(bits & 0xf), M4::from_bits(bits >> 4)])
+    }
+
+    /// Lane-wise and.
+    #[inline(always)]
+    pub(crate) fn and(self, o: M8) -> M8 {
+        M8([self.0[0].and(o.0[0]), self.0[1].and(o.0[1])])
+    }
+
+    /// `if_true` in the lanes of the mask, `if_false` in the others.
+    #[inline(always)]
+    pub(crate) fn select(self, if_true: F8, if_false: F8) -> F8 {
+        F8([
+            self.0[0].select(if_true.0[0], if_false.0[0]),
+            self.0[1].select(if_true.0[1], if_false.0[1]),
+        ])
+    }
+
+    /// Bit `i` set where lane `i` is in the mask.
+    #[inline(always)]
+    pub(crate) fn bits(self) -> u32 {
+        self.0[0].bits() | self.0[1].bits() << 4
+    }
+}
+
 /// `e^(-x)` and `e^(-x) - 1` for `x >= 0` (including `+inf`), both to a few ulp.
 ///
 /// Both come from one Cody-Waite range reduction, `-x = n ln2 + r` with `|r| <= ln2 / 2`, and a

@@ -22,7 +22,7 @@
 // `!(x > 0.0)` is deliberate: NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::math::F4;
+use crate::math::{F4, F8};
 use crate::spectrum::Spectrum;
 
 /// Exact unpolarised Fresnel reflectance of a smooth dielectric interface.
@@ -116,6 +116,49 @@ pub fn conductor_terms<S: Spectrum>(cos_i: f32, terms: ConductorTerms<S>) -> S {
     out
 }
 
+/// [`dielectric`] at eight cosines, lane `l` bit for bit `dielectric(cos_i[l], eta)`.
+#[inline(always)]
+pub(crate) fn dielectric_lanes(cos_i: F8, eta: f32) -> F8 {
+    let c = cos_i.clamp_keep_nan(0.0, 1.0);
+    let g2 = c * c + (eta * eta - 1.0);
+    let g = g2.sqrt();
+    let e2c = c * (eta * eta);
+    let (a, b) = (c - g, c + g);
+    let (p, q) = (e2c - g, e2c + g);
+    let (aq, pb, bq) = (a * q, p * b, b * q);
+    let r = ((aq * aq + pb * pb) * 0.5 / (bq * bq).max(f32::MIN_POSITIVE)).min(1.0);
+    // `!(g2 > 0)`: total internal reflection (and NaN) reflect everything, as in `dielectric`.
+    g2.gt(F8::splat(0.0)).select(r, F8::splat(1.0))
+}
+
+/// [`schlick`] at eight cosines, lane `l` bit for bit `schlick(cos_i[l], f0)`.
+#[inline(always)]
+pub(crate) fn schlick_lanes(cos_i: F8, f0: f32) -> F8 {
+    let m = F8::splat(1.0) - cos_i.clamp_keep_nan(0.0, 1.0);
+    let m2 = m * m;
+    F8::splat(f0) + m2 * m2 * m * (1.0 - f0)
+}
+
+/// One channel of [`conductor_terms`] at eight cosines: lane `l` is bit for bit channel `c`
+/// of `conductor_terms(cos_i[l], terms)` when `n2_minus_k2`, `four_n2k2` are that channel's.
+#[inline(always)]
+pub(crate) fn conductor_channel_lanes(cos_i: F8, n2_minus_k2: f32, four_n2k2: f32) -> F8 {
+    let c = cos_i.clamp_keep_nan(0.0, 1.0);
+    let c2 = c * c;
+    let s2 = F8::splat(1.0) - c2;
+    let s4 = s2 * s2;
+    let two_c = c * 2.0;
+    let t0 = F8::splat(n2_minus_k2) - s2;
+    let a2b2 = (t0 * t0 + four_n2k2).sqrt();
+    let a = ((a2b2 + t0) * 0.5).max(0.0).sqrt();
+    let t1 = a2b2 + c2;
+    let t2 = a * two_c;
+    let t3 = a2b2 * c2 + s4;
+    let t4 = t2 * s2;
+    let f = (t1 - t2) * t3 / ((t1 + t2) * (t3 + t4)).max(f32::MIN_POSITIVE);
+    f.clamp_keep_nan(0.0, 1.0)
+}
+
 /// Normal-incidence reflectance of a dielectric, `((η - 1) / (η + 1))²`.
 #[inline]
 #[must_use]
@@ -203,6 +246,38 @@ mod tests {
                     assert_eq!(v[c].to_bits(), want.to_bits(), "cos {cos} channel {c}");
                 }
                 assert!(w.iter().all(|x| x.to_bits() == v.x.to_bits()));
+            }
+        }
+    }
+
+    #[test]
+    fn lane_forms_are_the_scalar_forms_bit_for_bit() {
+        let mut cos = [0.0f32; 8];
+        let specials = [f32::NAN, -0.5, 0.0, 1e-30, 1.0, 1.5, f32::INFINITY, -0.0];
+        let terms = ConductorTerms::new(Vec3::new(0.27, 0.68, 1.22), Vec3::new(3.61, 2.63, 2.29));
+        for round in 0..40 {
+            for (l, c) in cos.iter_mut().enumerate() {
+                *c = if round == 0 {
+                    specials[l]
+                } else {
+                    ((round * 8 + l) as f32 * 0.618_034).fract()
+                };
+            }
+            let c8 = F8::load(&cos);
+            for eta in [1.0f32, 1.0 / 1.5, 1.33, 2.95] {
+                let d = dielectric_lanes(c8, eta).to_array();
+                let s = schlick_lanes(c8, eta * 0.1).to_array();
+                for l in 0..8 {
+                    assert_eq!(d[l].to_bits(), dielectric(cos[l], eta).to_bits(), "{cos:?}");
+                    assert_eq!(s[l].to_bits(), schlick(cos[l], eta * 0.1).to_bits());
+                }
+            }
+            for ch in 0..3 {
+                let v = conductor_channel_lanes(c8, terms.n2_minus_k2[ch], terms.four_n2k2[ch]);
+                for (l, v) in v.to_array().iter().enumerate() {
+                    let want = conductor_terms(cos[l], terms)[ch];
+                    assert_eq!(v.to_bits(), want.to_bits(), "cos {} channel {ch}", cos[l]);
+                }
             }
         }
     }

@@ -27,7 +27,11 @@
 //! adds nothing, so sums and the lobe choice of `sample` come out exactly as in the scalar
 //! BSDF. The Kubelka-Munk layers and the optical presences of `at_lanes` run four lanes per
 //! SIMD register; the couplings run per lane through the very code of the scalar
-//! [`LayeredMaterial::at`] (module [`super::coupling`]), writing into the slots.
+//! [`LayeredMaterial::at`] (module [`super::coupling`]), writing into the slots. `eval`,
+//! `pdf` and `sample` evaluate the half vector, the GGX lobes, the Fresnel terms and the sums
+//! across the eight lanes (two SSE registers per value on x86-64); what stays per lane is
+//! table lookups (the albedo and escape tables at each lane's cosine), Phong lobes (`powf`),
+//! the lobe choice of `sample` and its direction draw.
 //!
 //! A material with a thin film ([`LayeredMaterial::with_thin_film`]) is not done lane-wise:
 //! `at_lanes` then keeps one scalar [`LayeredBsdf`] per lane and every call goes through the
@@ -35,12 +39,15 @@
 //!
 //! Nothing allocates; a [`LanesBsdf`] lives on the stack (a few KiB).
 
+// Lane loops index several arrays by the same lane; an index reads better than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
 use crate::km::Optics;
 use crate::lanes::OpticsLanes;
-use crate::math::F4;
+use crate::math::{F4, F8, M8};
 use crate::spectrum::Spectrum;
 
 use super::albedo::locate;
@@ -49,6 +56,8 @@ use super::coupling::physical::Physical;
 use super::layered::{unit, ActiveLobe, AlbedoRef, Escape, Fill, LayeredBsdf};
 use super::lobes::{LobeFresnel, Shape};
 use super::material::{LayeredMaterial, SubstrateData};
+use super::microfacet::ggx_eval_pdf_lanes;
+use super::phong::phong_eval_pdf;
 use super::{sampling, BsdfSample, SpecularCoupling, MAX_LAYERS, MAX_LOBES};
 
 pub use crate::lanes::{F32s, Vec3s, LANES};
@@ -425,116 +434,262 @@ impl<'a> Points<'a> {
         (p, total + vd)
     }
 
-    /// Value and/or density at lane `l`, as [`LayeredBsdf`]'s `evaluate` (no film).
+    /// Value and/or density at every lane, as [`LayeredBsdf`]'s `evaluate` (no film), for
+    /// unit `wo`, `wi` in the upper hemisphere (lanes that are not are the caller's to mask).
+    /// The arithmetic runs across the lanes; only the lobes of a Phong interface are evaluated
+    /// lane by lane (`powf` has no lane form).
     #[inline(always)]
     fn evaluate<const F: bool, const P: bool>(
         &self,
-        l: usize,
-        wo: Vec3,
-        wi: Vec3,
-        (xo, yo): (f32, Vec3),
-        probs: &([f32; MAX_LOBES + 1], f32),
-    ) -> (Vec3, f32) {
-        let h = (wo + wi).normalize_or(Vec3::Z);
-        let cos_d = wo.dot(h);
-        let keep = 1.0f32;
-        let (xi, yi) = if F {
-            self.exits(l, wi.z)
-        } else {
-            (1.0, Vec3::splat(1.0))
+        wo: &Vec3s,
+        wi: &Vec3s,
+        (xo, yo): &(F32s, Vec3s),
+        probs: &Selection,
+    ) -> (Vec3s, F32s) {
+        let (wo8, wi8) = (Dir8::load(wo), Dir8::load(wi));
+        // `(wo + wi).normalize_or(Vec3::Z)` (glam: `self * (1 / length)` if that factor is
+        // finite and positive), and `wo · h`, in glam's order of operations.
+        let s = Dir8 {
+            x: wo8.x + wi8.x,
+            y: wo8.y + wi8.y,
+            z: wo8.z + wi8.z,
         };
-        let mut f = <Vec3 as Spectrum>::zero();
-        let mut pdf = 0.0f32;
+        let rcp = F8::splat(1.0) / s.dot(s).sqrt();
+        let normal = rcp.gt(F8::splat(0.0)).and(rcp.lt(F8::splat(f32::INFINITY)));
+        let h = Dir8 {
+            x: normal.select(s.x * rcp, F8::splat(0.0)),
+            y: normal.select(s.y * rcp, F8::splat(0.0)),
+            z: normal.select(s.z * rcp, F8::splat(1.0)),
+        };
+        let cos_d = wo8.dot(h);
+        let (mut xi, mut yi) = ([1.0f32; LANES], Vec3s::splat(Vec3::ONE));
+        if F {
+            for l in 0..LANES {
+                let (x, y) = self.exits(l, wi.z[l]);
+                xi[l] = x;
+                yi.set(l, y);
+            }
+        }
+        let coupling = F8::load(xo) * F8::load(&xi);
+        let mut f = [F8::splat(0.0); 3];
+        let mut pdf = F8::splat(0.0);
         for k in self.used_slots() {
             let s = &self.slots[k];
-            if !(s.weight_mean[l] > 0.0) {
-                continue;
-            }
-            let (v, pk) = self.shape(k, l).eval_pdf(wo, wi, h);
+            let active = F8::load(&s.weight_mean).gt(F8::splat(0.0));
+            let param = F8::load(&s.param);
+            let (v, pk) = if k == MAX_LAYERS || self.is_ggx(k) {
+                ggx_eval_pdf_lanes(wo8.z, wi8.z, h.z, param)
+            } else {
+                let mut v = [0.0f32; LANES];
+                let mut pk = [0.0f32; LANES];
+                for l in 0..LANES {
+                    (v[l], pk[l]) = phong_eval_pdf(wo.get(l), wi.get(l), s.param[l]);
+                }
+                (F8::load(&v), F8::load(&pk))
+            };
             if F {
-                let c = if s.coupled[l] { xo * xi } else { 1.0 };
-                let fr = self.fresnel(k).eval_mix(cos_d, s.mix[l]);
-                f = Spectrum::add(
-                    f,
-                    Spectrum::scale(Spectrum::mul(s.weight.get(l), fr), v * c * keep),
-                );
-            }
-            if P {
-                pdf += probs.0[k] * pk;
-            }
-        }
-        if F {
-            let d = Spectrum::mul(Spectrum::mul(self.diffuse.get(l), yo), yi);
-            f = Spectrum::add(f, Spectrum::scale(d, keep));
-        }
-        if P {
-            pdf += probs.0[MAX_LOBES] * wi.z * FRAC_1_PI;
-            pdf /= probs.1;
-        }
-        (f, pdf)
-    }
-
-    #[inline(always)]
-    fn eval(&self, l: usize, wo: Vec3, wi: Vec3) -> Vec3 {
-        let (Some(wo), Some(wi)) = (unit(wo), unit(wi)) else {
-            return Vec3::ZERO;
-        };
-        let xo = self.exits(l, wo.z);
-        self.evaluate::<true, false>(l, wo, wi, xo, &([0.0; MAX_LOBES + 1], 1.0))
-            .0
-    }
-
-    #[inline(always)]
-    fn pdf(&self, l: usize, wo: Vec3, wi: Vec3) -> f32 {
-        let (Some(wo), Some(wi)) = (unit(wo), unit(wi)) else {
-            return 0.0;
-        };
-        let xo = self.exits(l, wo.z);
-        let probs = self.selection(l, wo, xo);
-        if !(probs.1 > 0.0) {
-            return 0.0;
-        }
-        self.evaluate::<false, true>(l, wo, wi, xo, &probs).1
-    }
-
-    #[inline(always)]
-    fn sample(&self, l: usize, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample<Vec3>> {
-        let wo = unit(wo)?;
-        let xo = self.exits(l, wo.z);
-        let probs = self.selection(l, wo, xo);
-        if !(probs.1 > 0.0) {
-            return None;
-        }
-        let target = u_lobe.clamp(0.0, 1.0) * probs.1;
-        // The scalar running sums with the inactive slots' exact zeros in between: the same
-        // sums, so the same choice (a zero-width bin never holds the target).
-        let mut acc = 0.0f32;
-        let mut chosen = MAX_LOBES;
-        for k in self.used_slots() {
-            if self.slots[k].weight_mean[l] > 0.0 {
-                acc += probs.0[k];
-                if chosen == MAX_LOBES && target < acc {
-                    chosen = k;
+                let c = M8::from_bools(&s.coupled).select(coupling, F8::splat(1.0));
+                let fr = self.fresnel(k).eval_mix_lanes(cos_d, F8::load(&s.mix));
+                let vc = v * c;
+                for (ch, f) in f.iter_mut().enumerate() {
+                    let w = F8::load(s.weight.channel(ch));
+                    *f = active.select(*f + w * fr[ch] * vc, *f);
                 }
             }
+            if P {
+                pdf = active.select(pdf + F8::load(&probs.p[k]) * pk, pdf);
+            }
         }
-        let wi = if chosen < MAX_LOBES {
-            self.shape(chosen, l).sample(wo, u)
-        } else {
-            sampling::cosine_hemisphere(u)
-        };
-        let wi = unit(wi)?;
-        let (f, pdf) = self.evaluate::<true, true>(l, wo, wi, xo, &probs);
-        if !(pdf > 0.0 && pdf.is_finite()) {
-            return None;
+        let mut out = Vec3s::ZERO;
+        if F {
+            for (ch, f) in f.iter().enumerate() {
+                let d = F8::load(self.diffuse.channel(ch))
+                    * F8::load(yo.channel(ch))
+                    * F8::load(yi.channel(ch));
+                *out.channel_mut(ch) = (*f + d).to_array();
+            }
         }
-        Some(BsdfSample {
-            wi,
-            f,
-            pdf,
-            weight: Spectrum::scale(f, wi.z / pdf),
-        })
+        if P {
+            let diffuse = F8::load(&probs.p[MAX_LOBES]) * wi8.z * FRAC_1_PI;
+            pdf = (pdf + diffuse) / F8::load(&probs.total);
+        }
+        (out, pdf.to_array())
     }
+
+    /// Whether interface `k`'s lobe is GGX (else Phong).
+    #[inline(always)]
+    fn is_ggx(&self, k: usize) -> bool {
+        matches!(self.material.layers[k].shape, Shape::Ggx(_))
+    }
+
+    /// `x(μo), y(μo)` of every lane.
+    #[inline(always)]
+    fn exits_out(&self, wo: &Vec3s) -> (F32s, Vec3s) {
+        let mut out = ([1.0f32; LANES], Vec3s::ZERO);
+        for l in 0..LANES {
+            let (x, y) = self.exits(l, wo.z[l]);
+            out.0[l] = x;
+            out.1.set(l, y);
+        }
+        out
+    }
+
+    /// The lobe-selection weights of every lane.
+    #[inline(always)]
+    fn selections(&self, wo: &Vec3s, exits: &(F32s, Vec3s)) -> Selection {
+        let mut out = Selection {
+            p: [[0.0; LANES]; MAX_LOBES + 1],
+            total: [0.0; LANES],
+        };
+        for l in 0..LANES {
+            let (p, total) = self.selection(l, wo.get(l), (exits.0[l], exits.1.get(l)));
+            for (o, p) in out.p.iter_mut().zip(p) {
+                o[l] = p;
+            }
+            out.total[l] = total;
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn eval(&self, wo: &Vec3s, wi: &Vec3s) -> Vec3s {
+        let (valid, wo, wi) = unit_pairs(wo, wi);
+        let xo = self.exits_out(&wo);
+        let no_selection = Selection {
+            p: [[0.0; LANES]; MAX_LOBES + 1],
+            total: [1.0; LANES],
+        };
+        let (mut f, _) = self.evaluate::<true, false>(&wo, &wi, &xo, &no_selection);
+        for l in (0..LANES).filter(|&l| !valid[l]) {
+            f.set(l, Vec3::ZERO);
+        }
+        f
+    }
+
+    #[inline(always)]
+    fn pdf(&self, wo: &Vec3s, wi: &Vec3s) -> F32s {
+        let (valid, wo, wi) = unit_pairs(wo, wi);
+        let xo = self.exits_out(&wo);
+        let probs = self.selections(&wo, &xo);
+        let (_, mut pdf) = self.evaluate::<false, true>(&wo, &wi, &xo, &probs);
+        for l in 0..LANES {
+            if !(valid[l] && probs.total[l] > 0.0) {
+                pdf[l] = 0.0;
+            }
+        }
+        pdf
+    }
+
+    #[inline(always)]
+    fn sample(&self, wo: &Vec3s, u_lobe: &F32s, u: &[F32s; 2]) -> LanesSample {
+        let mut valid = [false; LANES];
+        let (mut wo_unit, mut wi) = (Vec3s::splat(Vec3::Z), Vec3s::splat(Vec3::Z));
+        for l in 0..LANES {
+            if let Some(w) = unit(wo.get(l)) {
+                wo_unit.set(l, w);
+                valid[l] = true;
+            }
+        }
+        let xo = self.exits_out(&wo_unit);
+        let mut probs = self.selections(&wo_unit, &xo);
+        for l in 0..LANES {
+            if !(valid[l] && probs.total[l] > 0.0) {
+                valid[l] = false;
+                continue;
+            }
+            let target = u_lobe[l].clamp(0.0, 1.0) * probs.total[l];
+            // The scalar running sums with the inactive slots' exact zeros in between: the
+            // same sums, so the same choice (a zero-width bin never holds the target).
+            let mut acc = 0.0f32;
+            let mut chosen = MAX_LOBES;
+            for k in self.used_slots() {
+                if self.slots[k].weight_mean[l] > 0.0 {
+                    acc += probs.p[k][l];
+                    if chosen == MAX_LOBES && target < acc {
+                        chosen = k;
+                    }
+                }
+            }
+            let wo_l = wo_unit.get(l);
+            let uv = Vec2::new(u[0][l], u[1][l]);
+            let w = if chosen < MAX_LOBES {
+                self.shape(chosen, l).sample(wo_l, uv)
+            } else {
+                sampling::cosine_hemisphere(uv)
+            };
+            match unit(w) {
+                Some(w) => wi.set(l, w),
+                None => valid[l] = false,
+            }
+        }
+        // Lanes that drew nothing are evaluated at a harmless direction and masked below.
+        for l in (0..LANES).filter(|&l| !valid[l]) {
+            wo_unit.set(l, Vec3::Z);
+            wi.set(l, Vec3::Z);
+            probs.total[l] = 1.0;
+        }
+        let (f, pdf) = self.evaluate::<true, true>(&wo_unit, &wi, &xo, &probs);
+        let mut out = LanesSample::default();
+        for l in 0..LANES {
+            let p = pdf[l];
+            if valid[l] && p > 0.0 && p.is_finite() {
+                let (wi, f) = (wi.get(l), f.get(l));
+                out.valid[l] = true;
+                out.wi.set(l, wi);
+                out.f.set(l, f);
+                out.pdf[l] = p;
+                out.weight.set(l, Spectrum::scale(f, wi.z / p));
+            }
+        }
+        out
+    }
+}
+
+/// Lobe-selection weights of every lane by slot (diffuse last), and their sums.
+struct Selection {
+    p: [F32s; MAX_LOBES + 1],
+    total: F32s,
+}
+
+/// Eight directions in registers.
+#[derive(Clone, Copy)]
+struct Dir8 {
+    x: F8,
+    y: F8,
+    z: F8,
+}
+
+impl Dir8 {
+    #[inline(always)]
+    fn load(v: &Vec3s) -> Dir8 {
+        Dir8 {
+            x: F8::load(&v.x),
+            y: F8::load(&v.y),
+            z: F8::load(&v.z),
+        }
+    }
+
+    /// glam's `Vec3::dot`, `(x x' + y y') + z z'`.
+    #[inline(always)]
+    fn dot(self, o: Dir8) -> F8 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+}
+
+/// `unit(wo)` and `unit(wi)` of every lane, and whether both exist; lanes where they do not
+/// hold `+z`.
+#[inline(always)]
+fn unit_pairs(wo: &Vec3s, wi: &Vec3s) -> ([bool; LANES], Vec3s, Vec3s) {
+    let mut valid = [false; LANES];
+    let (mut a, mut b) = (Vec3s::splat(Vec3::Z), Vec3s::splat(Vec3::Z));
+    for l in 0..LANES {
+        if let (Some(o), Some(i)) = (unit(wo.get(l)), unit(wi.get(l))) {
+            a.set(l, o);
+            b.set(l, i);
+            valid[l] = true;
+        }
+    }
+    (valid, a, b)
 }
 
 impl LanesBsdf<'_> {
@@ -544,11 +699,7 @@ impl LanesBsdf<'_> {
     pub fn eval(&self, wo: &Vec3s, wi: &Vec3s) -> Vec3s {
         let mut out = Vec3s::ZERO;
         match &self.inner {
-            Inner::Lanes(p) => {
-                for l in 0..LANES {
-                    out.set(l, p.eval(l, wo.get(l), wi.get(l)));
-                }
-            }
+            Inner::Lanes(p) => out = p.eval(wo, wi),
             Inner::Scalar(b) => {
                 for (l, b) in b.iter().enumerate() {
                     out.set(l, b.eval(wo.get(l), wi.get(l)));
@@ -564,11 +715,7 @@ impl LanesBsdf<'_> {
     pub fn pdf(&self, wo: &Vec3s, wi: &Vec3s) -> F32s {
         let mut out = [0.0; LANES];
         match &self.inner {
-            Inner::Lanes(p) => {
-                for (l, o) in out.iter_mut().enumerate() {
-                    *o = p.pdf(l, wo.get(l), wi.get(l));
-                }
-            }
+            Inner::Lanes(p) => out = p.pdf(wo, wi),
             Inner::Scalar(b) => {
                 for (l, o) in out.iter_mut().enumerate() {
                     *o = b[l].pdf(wo.get(l), wi.get(l));
@@ -583,13 +730,14 @@ impl LanesBsdf<'_> {
     #[inline]
     #[must_use]
     pub fn sample(&self, wo: &Vec3s, u_lobe: &F32s, u: &[F32s; 2]) -> LanesSample {
+        let b = match &self.inner {
+            Inner::Lanes(p) => return p.sample(wo, u_lobe, u),
+            Inner::Scalar(b) => b,
+        };
         let mut out = LanesSample::default();
         for l in 0..LANES {
             let (wo, uv) = (wo.get(l), Vec2::new(u[0][l], u[1][l]));
-            let s = match &self.inner {
-                Inner::Lanes(p) => p.sample(l, wo, u_lobe[l], uv),
-                Inner::Scalar(b) => b[l].sample(wo, u_lobe[l], uv),
-            };
+            let s = b[l].sample(wo, u_lobe[l], uv);
             if let Some(s) = s {
                 out.valid[l] = true;
                 out.wi.set(l, s.wi);

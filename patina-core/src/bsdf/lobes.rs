@@ -10,6 +10,7 @@ use glam::{Vec2, Vec3};
 use super::fresnel::{self, ConductorTerms};
 use super::microfacet::{ggx_eval_pdf, ggx_sample};
 use super::phong::{phong_eval_pdf, phong_sample};
+use crate::math::F8;
 use crate::spectrum::Spectrum;
 
 /// A lobe's shape (without Fresnel).
@@ -180,6 +181,52 @@ impl<S: Spectrum> LobeFresnel<S> {
                         .add(fresnel::conductor_terms(cos, buried).scale(mix))
                 }
             }
+        }
+    }
+}
+
+impl LobeFresnel<Vec3> {
+    /// [`Self::eval_mix`] at eight lanes, each with its own cosine and blend weight, as RGB
+    /// channels: lane `l` of channel `c` is bit for bit `self.eval_mix(cos[l], mix[l])[c]`.
+    /// The exposed and buried forms are evaluated only where some lane needs them.
+    #[inline(always)]
+    pub(crate) fn eval_mix_lanes(&self, cos: F8, mix: F8) -> [F8; 3] {
+        /// `form(false)` where `mix <= 0`, `form(true)` where `mix >= 1`, their blend between.
+        #[inline(always)]
+        fn blended(mix: F8, form: impl Fn(bool) -> [F8; 3]) -> [F8; 3] {
+            let (exposed_only, buried_only) = (mix.le(F8::splat(0.0)), mix.ge(F8::splat(1.0)));
+            if exposed_only.bits() == 0xff {
+                return form(false);
+            }
+            if buried_only.bits() == 0xff {
+                return form(true);
+            }
+            let (a, b) = (form(false), form(true));
+            let one_minus = F8::splat(1.0) - mix;
+            core::array::from_fn(|c| {
+                let mixed = a[c] * one_minus + b[c] * mix;
+                exposed_only.select(a[c], buried_only.select(b[c], mixed))
+            })
+        }
+        match *self {
+            LobeFresnel::Dielectric {
+                exposed, buried, ..
+            } => blended(mix, |b| {
+                [fresnel::dielectric_lanes(cos, if b { buried } else { exposed }); 3]
+            }),
+            LobeFresnel::Schlick {
+                exposed, buried, ..
+            } => blended(mix, |b| {
+                [fresnel::schlick_lanes(cos, if b { buried } else { exposed }); 3]
+            }),
+            LobeFresnel::Conductor {
+                exposed, buried, ..
+            } => blended(mix, |b| {
+                let t = if b { buried } else { exposed };
+                core::array::from_fn(|c| {
+                    fresnel::conductor_channel_lanes(cos, t.n2_minus_k2[c], t.four_n2k2[c])
+                })
+            }),
         }
     }
 }

@@ -18,6 +18,7 @@ use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
 use super::sampling::sincos_turn;
+use crate::math::F8;
 
 /// The smallest GGX roughness used; smaller values (including 0) are raised to it.
 pub const ALPHA_MIN: f32 = 1e-3;
@@ -62,6 +63,24 @@ pub fn ggx_eval_pdf(wo: Vec3, wi: Vec3, h: Vec3, alpha: f32) -> (f32, f32) {
     let ai = ggx_a(wi.z, alpha);
     let f = k / (t2 * (ao * wi.z + ai * wo.z)).max(f32::MIN_POSITIVE);
     let pdf = k / (t2 * (wo.z + ao)).max(f32::MIN_POSITIVE);
+    (f, pdf)
+}
+
+/// [`ggx_eval_pdf`] at eight lanes from the cosines it reads (`wo.z`, `wi.z`, `h.z`): lane `l`
+/// is bit for bit the scalar result for lane `l`'s inputs.
+#[inline(always)]
+pub(crate) fn ggx_eval_pdf_lanes(wo_z: F8, wi_z: F8, h_z: F8, alpha: F8) -> (F8, F8) {
+    let a2 = alpha * alpha;
+    let t = h_z * h_z * (a2 - 1.0) + 1.0;
+    let k = a2 * 0.5 * FRAC_1_PI;
+    let t2 = t * t;
+    let a_of = |cos: F8| {
+        let c2 = cos * cos;
+        (c2 + a2 * (F8::splat(1.0) - c2).max(0.0)).sqrt()
+    };
+    let (ao, ai) = (a_of(wo_z), a_of(wi_z));
+    let f = k / (t2 * (ao * wi_z + ai * wo_z)).max(f32::MIN_POSITIVE);
+    let pdf = k / (t2 * (wo_z + ao)).max(f32::MIN_POSITIVE);
     (f, pdf)
 }
 
