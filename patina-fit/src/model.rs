@@ -37,7 +37,9 @@
 //! truth the tests make and for the fit.
 
 use glam::{Vec2, Vec3};
-use patina_core::bsdf::{microfacet, sampling, LayeredMaterial, Lobe, SpecularCoupling};
+use patina_core::bsdf::{
+    microfacet, sampling, F32s, LayeredMaterial, Lobe, SpecularCoupling, Vec3s, LANES,
+};
 use patina_core::materials::{self, Preset};
 use patina_maps::Mineral;
 
@@ -132,12 +134,37 @@ struct Node {
     weight: f32,
 }
 
+/// [`LANES`] quadrature nodes in the lane-wise BSDF's layout; lanes past `len` hold `+z`
+/// (evaluated, not summed).
+#[derive(Clone, Copy, Debug)]
+struct NodeLanes {
+    wo: Vec3s,
+    wi: Vec3s,
+    weight: F32s,
+    len: usize,
+}
+
+impl NodeLanes {
+    /// `nodes` (at most [`LANES`]) as one batch.
+    fn new(nodes: &[Node]) -> NodeLanes {
+        let node = |l: usize| nodes.get(l);
+        NodeLanes {
+            wo: Vec3s::from_fn(|l| node(l).map_or(Vec3::Z, |n| n.wo)),
+            wi: Vec3s::from_fn(|l| node(l).map_or(Vec3::Z, |n| n.wi)),
+            weight: core::array::from_fn(|l| node(l).map_or(0.0, |n| n.weight)),
+            len: nodes.len(),
+        }
+    }
+}
+
 /// The exact forward model of a [`Stack`]: thicknesses to hemispherical-diffuse albedo.
 #[derive(Debug)]
 pub struct ForwardModel {
     stack: Stack,
     material: LayeredMaterial<Vec3>,
-    nodes: Vec<Node>,
+    /// The quadrature in batches of [`LANES`] nodes, in order.
+    nodes: Vec<NodeLanes>,
+    node_count: usize,
     /// The `μo` nodes as directions `wo`, with their weights (the outer quadrature alone, for
     /// [`Gloss::Excluded`]).
     views: [(Vec3, f32); MU_NODES],
@@ -271,7 +298,8 @@ impl ForwardModel {
         Ok(ForwardModel {
             stack,
             material,
-            nodes,
+            node_count: nodes.len(),
+            nodes: nodes.chunks(LANES).map(NodeLanes::new).collect(),
             views: mu.map(|(mu, w)| (view_at(mu), w)),
         })
     }
@@ -291,7 +319,7 @@ impl ForwardModel {
     /// Number of BSDF evaluations per albedo.
     #[must_use]
     pub fn quadrature_size(&self) -> usize {
-        self.nodes.len()
+        self.node_count
     }
 
     /// Linear RGB hemispherical-diffuse albedo of cuprite `d[0]` µm under `d[1]` µm of the top
@@ -299,18 +327,26 @@ impl ForwardModel {
     /// or non-finite thicknesses count as 0 (as in [`LayeredMaterial::at`]).
     #[must_use]
     pub fn albedo(&self, d: [f32; 2]) -> Vec3 {
-        let bsdf = self.material.at(&d);
         match self.stack.gloss {
+            // Eight nodes per call of the lane-wise BSDF (every lane at `d`), summed in node
+            // order: bit for bit the scalar `at(&d)` and one `eval` per node.
             Gloss::Included => {
+                let bsdf = self.material.at_lanes(&core::array::from_fn(|i| {
+                    [d.get(i).copied().unwrap_or(0.0); LANES]
+                }));
                 let mut acc = Vec3::ZERO;
-                for n in &self.nodes {
-                    acc += bsdf.eval(n.wo, n.wi) * n.weight;
+                for batch in &self.nodes {
+                    let f = bsdf.eval(&batch.wo, &batch.wi);
+                    for l in 0..batch.len {
+                        acc += f.get(l) * batch.weight[l];
+                    }
                 }
                 acc
             }
             // The body's directional albedo is exact (patina-core's diffuse term), so only the
             // outgoing directions need the quadrature: the same Gauss-Legendre nodes in μo.
             Gloss::Excluded => {
+                let bsdf = self.material.at(&d);
                 let mut acc = Vec3::ZERO;
                 for &(wo, w) in &self.views {
                     acc += bsdf.diffuse_albedo(wo) * w;
@@ -328,6 +364,43 @@ mod tests {
 
     fn model(coupling: SpecularCoupling) -> ForwardModel {
         ForwardModel::new(Stack::new(Mineral::Brochantite, coupling).unwrap()).unwrap()
+    }
+
+    /// The albedo as the scalar API gives it: `at`, then one `eval` per node in order.
+    fn albedo_scalar(m: &ForwardModel, d: [f32; 2]) -> Vec3 {
+        let bsdf = m.material().at(&d);
+        let mut acc = Vec3::ZERO;
+        for batch in &m.nodes {
+            for l in 0..batch.len {
+                acc += bsdf.eval(batch.wo.get(l), batch.wi.get(l)) * batch.weight[l];
+            }
+        }
+        acc
+    }
+
+    #[test]
+    fn lane_wise_albedo_is_the_scalar_sum_bit_for_bit() {
+        for coupling in [SpecularCoupling::Physical, SpecularCoupling::DorseyHanrahan] {
+            let m = model(coupling);
+            assert_eq!(
+                m.nodes.iter().map(|b| b.len).sum::<usize>(),
+                m.quadrature_size()
+            );
+            for d in [
+                [0.0, 0.0],
+                [0.05, 0.0],
+                [0.8, 3.0],
+                [2.0, 0.3],
+                [-1.0, f32::NAN],
+            ] {
+                let (lanes, scalar) = (m.albedo(d), albedo_scalar(&m, d));
+                assert_eq!(
+                    lanes.to_array().map(f32::to_bits),
+                    scalar.to_array().map(f32::to_bits),
+                    "{d:?}"
+                );
+            }
+        }
     }
 
     /// An independent estimate of the same integral: plain Monte Carlo with the BSDF's own
