@@ -57,7 +57,7 @@
 //! assert!(stack.r > 0.0 && stack.r < 1.0 && stack.t == 0.0);
 //! ```
 
-use crate::math::F4;
+use crate::math::{exp_neg_wide, Wide, F4};
 use crate::spectrum::Spectrum;
 use core::fmt;
 
@@ -229,37 +229,37 @@ fn layer_rt4(k_plus_s: F4, s: F4, beta: F4, d: f32) -> (F4, F4) {
     (r, t)
 }
 
-/// [`layer_rt4`] for one channel at four thicknesses (shading points) at once: the same
+/// [`layer_rt4`] for one channel at `W::WIDTH` thicknesses (shading points) at once: the same
 /// operations lane by lane, so each lane has the bits [`Km::optics`] gives its thickness.
 #[inline(always)]
-fn layer_rt4_lanes(k_plus_s: F4, s: F4, beta: F4, d: F4) -> (F4, F4) {
+fn layer_rt_lanes<W: Wide>(k_plus_s: W, s: W, beta: W, d: W) -> (W, W) {
     let x = beta * d;
-    let (e, em1) = x.exp_neg();
+    let (e, em1) = exp_neg_wide(x);
     let m = -em1 * (em1 + 2.0);
-    let c = F4::splat(1.0) - m * 0.5;
+    let c = W::splat(1.0) - m * 0.5;
     let num = beta * 2.0;
     // Always the selects (the same bits as the short path, see `layer_rt4`): here the lanes
     // are shading points, a quarter of whose layers are absent (d = 0), so a branch on "no
     // lane tiny" would be unpredictable.
-    let recip_d = F4::splat(1.0) / d; // +inf at d = 0
-    let series = F4::splat(1.0) - x + x * x * (2.0 / 3.0);
+    let recip_d = W::splat(1.0) / d; // +inf at d = 0
+    let series = W::splat(1.0) - x + x * x * (2.0 / 3.0);
     let num = x.select_lt(SERIES_BELOW, recip_d, num);
     let den = x.select_lt(SERIES_BELOW, series, m);
-    let inv = F4::splat(1.0) / (k_plus_s * den + c * num);
+    let inv = W::splat(1.0) / (k_plus_s * den + c * num);
     let r = s * den * inv;
     let t = num.select_lt(f32::INFINITY, e * num * inv, e);
     (r, t)
 }
 
 impl<S: Spectrum> Km<S> {
-    /// Channel `c`'s `(R, T)` of layers of this material at four thicknesses `d` (finite,
-    /// `>= 0`): lane `i` is channel `c` of [`Km::optics`]`(d[i])`, bit for bit.
+    /// Channel `c`'s `(R, T)` of layers of this material at `W::WIDTH` thicknesses `d`
+    /// (finite, `>= 0`): lane `i` is channel `c` of [`Km::optics`]`(d[i])`, bit for bit.
     #[inline(always)]
-    pub(crate) fn channel_rt_lanes(&self, c: usize, d: F4) -> (F4, F4) {
-        layer_rt4_lanes(
-            F4::splat(self.k_plus_s.channel(c)),
-            F4::splat(self.s.channel(c)),
-            F4::splat(self.beta.channel(c)),
+    pub(crate) fn channel_rt_lanes<W: Wide>(&self, c: usize, d: W) -> (W, W) {
+        layer_rt_lanes(
+            W::splat(self.k_plus_s.channel(c)),
+            W::splat(self.s.channel(c)),
+            W::splat(self.beta.channel(c)),
             d,
         )
     }
@@ -467,7 +467,11 @@ impl<S: Spectrum> Optics<S> {
         let mut out = self;
         let mut base = 0;
         while base < S::CHANNELS {
-            over4(Optics4::load(&self, base), Optics4::load(&below, base)).store(&mut out, base);
+            over_wide(
+                WideOptics::load(&self, base),
+                WideOptics::load(&below, base),
+            )
+            .store(&mut out, base);
             base += 4;
         }
         out
@@ -488,9 +492,9 @@ impl<S: Spectrum> Optics<S> {
         if S::CHANNELS <= 4 {
             // One register per quantity (RGB): the running composite stays in registers
             // instead of going back to `S` between layers; the same operations as `over`.
-            let mut acc = Optics4::load(&substrate, 0);
+            let mut acc = WideOptics::load(&substrate, 0);
             for layer in bottom_first {
-                acc = over4(Optics4::load(&layer, 0), acc);
+                acc = over_wide(WideOptics::load(&layer, 0), acc);
             }
             let mut out = substrate;
             acc.store(&mut out, 0);
@@ -503,18 +507,18 @@ impl<S: Spectrum> Optics<S> {
     }
 }
 
-/// Four channels of an [`Optics`].
+/// Four channels of an [`Optics`] (`W = F4`), or one channel at `W::WIDTH` shading points.
 #[derive(Clone, Copy)]
-pub(crate) struct Optics4 {
-    pub(crate) r: F4,
-    pub(crate) r_below: F4,
-    pub(crate) t: F4,
+pub(crate) struct WideOptics<W = F4> {
+    pub(crate) r: W,
+    pub(crate) r_below: W,
+    pub(crate) t: W,
 }
 
-impl Optics4 {
+impl WideOptics<F4> {
     #[inline(always)]
     pub(crate) fn load<S: Spectrum>(o: &Optics<S>, base: usize) -> Self {
-        Optics4 {
+        WideOptics {
             r: F4::load(&o.r, base),
             r_below: F4::load(&o.r_below, base),
             t: F4::load(&o.t, base),
@@ -529,15 +533,15 @@ impl Optics4 {
     }
 }
 
-/// [`Optics::over`] of four channels.
+/// [`Optics::over`] of the lanes of `top` and `below`.
 #[inline(always)]
-pub(crate) fn over4(top: Optics4, below: Optics4) -> Optics4 {
+pub(crate) fn over_wide<W: Wide>(top: WideOptics<W>, below: WideOptics<W>) -> WideOptics<W> {
     let (r1, rb1, t1) = (top.r, top.r_below, top.t);
     let (r2, rb2, t2) = (below.r, below.r_below, below.t);
     // The geometric series of inter-reflections between the two; r1·r2 -> 1 only for
     // loss-free layers at rounding limits, where the clamp keeps the result finite.
-    let inv = F4::splat(1.0) / (F4::splat(1.0) - rb1 * r2).max(f32::MIN_POSITIVE);
-    Optics4 {
+    let inv = W::splat(1.0) / (W::splat(1.0) - rb1 * r2).max(f32::MIN_POSITIVE);
+    WideOptics {
         r: (r1 + t1 * t1 * r2 * inv).min(1.0),
         r_below: (rb2 + t2 * t2 * rb1 * inv).min(1.0),
         t: (t1 * t2 * inv).min(1.0),

@@ -10,8 +10,10 @@
 
 use glam::Vec3;
 
-use crate::km::{over4, Km, Optics, Optics4};
-use crate::math::F4;
+use crate::km::{over_wide, Km, Optics, WideOptics};
+#[cfg(target_arch = "x86_64")]
+use crate::math::{has_avx2, Avx8};
+use crate::math::{Wide, F4};
 
 /// Shading points per batch.
 pub const LANES: usize = 8;
@@ -75,18 +77,6 @@ impl Vec3s {
         self.y[l] = v.y;
         self.z[l] = v.z;
     }
-}
-
-/// Four lanes `4h..4h + 4` of `a` in one register.
-#[inline(always)]
-fn load4(a: &F32s, h: usize) -> F4 {
-    F4::new([a[4 * h], a[4 * h + 1], a[4 * h + 2], a[4 * h + 3]])
-}
-
-/// Writes a register to lanes `4h..4h + 4` of `a`.
-#[inline(always)]
-fn store4(v: F4, a: &mut F32s, h: usize) {
-    a[4 * h..4 * h + 4].copy_from_slice(&v.to_array());
 }
 
 impl Vec3s {
@@ -156,21 +146,44 @@ impl OpticsLanes {
     #[inline]
     #[must_use]
     pub fn stack<const N: usize>(substrate: OpticsLanes, bottom_first: [OpticsLanes; N]) -> Self {
-        let mut out = substrate;
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: this CPU runs AVX2 code.
+            return unsafe { Self::stack_avx2(&substrate, &bottom_first) };
+        }
+        Self::stack_with::<F4, N>(&substrate, &bottom_first)
+    }
+
+    /// [`Self::stack`] compiled for AVX2: eight lanes per register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn stack_avx2<const N: usize>(
+        substrate: &OpticsLanes,
+        bottom_first: &[OpticsLanes; N],
+    ) -> Self {
+        Self::stack_with::<Avx8, N>(substrate, bottom_first)
+    }
+
+    #[inline(always)]
+    fn stack_with<W: Wide, const N: usize>(
+        substrate: &OpticsLanes,
+        bottom_first: &[OpticsLanes; N],
+    ) -> Self {
+        let mut out = *substrate;
         for c in 0..3 {
-            for h in 0..LANES / 4 {
-                let load = |o: &OpticsLanes| Optics4 {
-                    r: load4(o.r.channel(c), h),
-                    r_below: load4(o.r_below.channel(c), h),
-                    t: load4(o.t.channel(c), h),
+            for h in 0..LANES / W::WIDTH {
+                let load = |o: &OpticsLanes| WideOptics {
+                    r: W::load_lanes(o.r.channel(c), h),
+                    r_below: W::load_lanes(o.r_below.channel(c), h),
+                    t: W::load_lanes(o.t.channel(c), h),
                 };
-                let mut acc = load(&substrate);
-                for layer in &bottom_first {
-                    acc = over4(load(layer), acc);
+                let mut acc = load(substrate);
+                for layer in bottom_first {
+                    acc = over_wide(load(layer), acc);
                 }
-                store4(acc.r, out.r.channel_mut(c), h);
-                store4(acc.r_below, out.r_below.channel_mut(c), h);
-                store4(acc.t, out.t.channel_mut(c), h);
+                acc.r.store_lanes(out.r.channel_mut(c), h);
+                acc.r_below.store_lanes(out.r_below.channel_mut(c), h);
+                acc.t.store_lanes(out.t.channel_mut(c), h);
             }
         }
         out
@@ -178,21 +191,113 @@ impl OpticsLanes {
 }
 
 impl Km<Vec3> {
-    /// [`Km::optics`] at every lane's thickness `d[l]` (µm, finite, `>= 0`), four lanes per
-    /// register: lane `l` is `self.optics(d[l])`, bit for bit.
+    /// [`Km::optics`] at every lane's thickness `d[l]` (µm, finite, `>= 0`): lane `l` is
+    /// `self.optics(d[l])`, bit for bit. Eight lanes per register on x86-64 CPUs with AVX2
+    /// (chosen at run time), four elsewhere.
     #[inline]
     #[must_use]
     pub fn optics_lanes(&self, d: &F32s) -> OpticsLanes {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: this CPU runs AVX2 code.
+            return unsafe { self.optics_lanes_avx2(d) };
+        }
+        self.optics_lanes_with::<F4>(d)
+    }
+
+    /// [`Self::optics_lanes`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn optics_lanes_avx2(&self, d: &F32s) -> OpticsLanes {
+        self.optics_lanes_with::<Avx8>(d)
+    }
+
+    #[inline(always)]
+    pub(crate) fn optics_lanes_with<W: Wide>(&self, d: &F32s) -> OpticsLanes {
         let mut out = OpticsLanes::default();
-        for h in 0..LANES / 4 {
-            let dh = load4(d, h);
+        for h in 0..LANES / W::WIDTH {
+            let dh = W::load_lanes(d, h);
             for c in 0..3 {
                 let (r, t) = self.channel_rt_lanes(c, dh);
-                store4(r, out.r.channel_mut(c), h);
-                store4(t, out.t.channel_mut(c), h);
+                r.store_lanes(out.r.channel_mut(c), h);
+                t.store_lanes(out.t.channel_mut(c), h);
             }
         }
         out.r_below = out.r;
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use patina_testkit::Rng;
+    extern crate std;
+
+    /// Both register widths (the portable four lanes and, where this CPU has AVX2, eight)
+    /// give the scalar optics bit for bit: `tests/lanes.rs` sees only the width this CPU
+    /// picks.
+    #[test]
+    fn every_width_is_the_scalar_fold_bit_for_bit() {
+        let mut rng = Rng::new(24);
+        for _ in 0..300 {
+            let km = |rng: &mut Rng| {
+                let k = Vec3::new(
+                    rng.f32_in(0.0..1.0) * 20.0,
+                    rng.f32_in(0.0..1.0) * 2.0,
+                    rng.f32_in(0.0..1.0) * 0.01,
+                );
+                let s = Vec3::new(
+                    rng.f32_in(0.0..1.0) * 3.0,
+                    rng.f32_in(0.0..1.0) * 0.1,
+                    rng.f32_in(0.0..1.0) * 30.0,
+                );
+                Km::new(k, s).unwrap()
+            };
+            let (a, b) = (km(&mut rng), km(&mut rng));
+            let d = |rng: &mut Rng| -> F32s {
+                core::array::from_fn(|l| match l {
+                    0 => 0.0,
+                    1 => 1e-9 * rng.f32_in(0.0..1.0),
+                    _ => rng.f32_in(0.0..1.0) * 5.0,
+                })
+            };
+            let (da, db) = (d(&mut rng), d(&mut rng));
+            let sub = OpticsLanes::opaque(Vec3s::splat(Vec3::new(0.9, 0.6, 0.5)));
+            let mut widths = std::vec![(
+                a.optics_lanes_with::<F4>(&da),
+                OpticsLanes::stack_with::<F4, 2>(
+                    &sub,
+                    &[
+                        a.optics_lanes_with::<F4>(&da),
+                        b.optics_lanes_with::<F4>(&db)
+                    ],
+                ),
+            )];
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2() {
+                // SAFETY: this CPU runs AVX2 code.
+                widths.push(unsafe {
+                    (
+                        a.optics_lanes_avx2(&da),
+                        OpticsLanes::stack_avx2(
+                            &sub,
+                            &[a.optics_lanes_avx2(&da), b.optics_lanes_avx2(&db)],
+                        ),
+                    )
+                });
+            }
+            for (one, two) in widths {
+                for l in 0..LANES {
+                    let bits = |o: Optics<Vec3>| {
+                        [o.r, o.r_below, o.t].map(|v| v.to_array().map(f32::to_bits))
+                    };
+                    let (oa, ob) = (a.optics(da[l]), b.optics(db[l]));
+                    assert_eq!(bits(one.get(l)), bits(oa), "lane {l}, d {}", da[l]);
+                    let want = Optics::stack(Optics::opaque(sub.r.get(l)), [oa, ob]);
+                    assert_eq!(bits(two.get(l)), bits(want), "lane {l}");
+                }
+            }
+        }
     }
 }

@@ -330,30 +330,233 @@ impl F4 {
     /// `(e^(-x), e^(-x) - 1)` in every lane; see [`exp_neg`].
     #[inline(always)]
     pub(crate) fn exp_neg(self) -> (F4, F4) {
-        // 1.5 * 2^23: adding and subtracting it rounds to the nearest integer without a branch
-        // or a float-to-int conversion.
-        const ROUND: f32 = 12_582_912.0;
-        const LOG2_E: f32 = core::f32::consts::LOG2_E;
-        // ln 2 split so that n * LN2_HI is exact for |n| < 2^9 (Cody & Waite 1980).
-        const LN2_HI: f32 = 0.693_145_75;
-        const LN2_LO: f32 = 1.428_606_8e-6;
-        // 2^23 + 127: n + BIAS keeps n + 127 in its low mantissa bits, for n in [-127, 0].
-        const BIAS: f32 = 8_388_735.0;
-
-        let y = (-self).max(-88.0);
-        let n = (y * LOG2_E + ROUND) - ROUND; // integer-valued, in [-127, 0]
-        let r = (y - n * LN2_HI) - n * LN2_LO;
-        // Estrin's scheme: the same polynomial as Horner's, in half the dependent steps.
-        let r2 = r * r;
-        let r4 = r2 * r2;
-        let q01 = r * (1.0 / 6.0) + 0.5;
-        let q23 = r * (1.0 / 120.0) + 1.0 / 24.0;
-        let q45 = r * (1.0 / 5040.0) + 1.0 / 720.0;
-        let poly = q01 + r2 * q23 + r4 * q45;
-        let p = r + r2 * poly; // expm1(r), degree 7
-        let scale = (n + BIAS).pow2_from_biased();
-        (scale + scale * p, scale * p + (scale - 1.0))
+        exp_neg_wide(self)
     }
+}
+
+/// `(e^(-x), e^(-x) - 1)` in every lane of any [`Wide`] type, with the same operations (so
+/// the same bits per lane) whatever the width; see [`exp_neg`].
+#[inline(always)]
+pub(crate) fn exp_neg_wide<W: Wide>(x: W) -> (W, W) {
+    // 1.5 * 2^23: adding and subtracting it rounds to the nearest integer without a branch
+    // or a float-to-int conversion.
+    const ROUND: f32 = 12_582_912.0;
+    const LOG2_E: f32 = core::f32::consts::LOG2_E;
+    // ln 2 split so that n * LN2_HI is exact for |n| < 2^9 (Cody & Waite 1980).
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // 2^23 + 127: n + BIAS keeps n + 127 in its low mantissa bits, for n in [-127, 0].
+    const BIAS: f32 = 8_388_735.0;
+
+    let y = (-x).max(-88.0);
+    let n = (y * LOG2_E + ROUND) - ROUND; // integer-valued, in [-127, 0]
+    let r = (y - n * LN2_HI) - n * LN2_LO;
+    // Estrin's scheme: the same polynomial as Horner's, in half the dependent steps.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let q01 = r * (1.0 / 6.0) + 0.5;
+    let q23 = r * (1.0 / 120.0) + 1.0 / 24.0;
+    let q45 = r * (1.0 / 5040.0) + 1.0 / 720.0;
+    let poly = q01 + r2 * q23 + r4 * q45;
+    let p = r + r2 * poly; // expm1(r), degree 7
+    let scale = (n + BIAS).pow2_from_biased();
+    (scale + scale * p, scale * p + (scale - 1.0))
+}
+
+/// A register of `WIDTH` lanes with the operations the lane-wise Kubelka-Munk kernels use,
+/// so each kernel is written once for [`F4`] (baseline SSE2, any target) and for [`Avx8`]
+/// (AVX2, chosen at run time). Implementations perform the same IEEE operations per lane.
+pub(crate) trait Wide:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Add<f32, Output = Self>
+    + Sub<f32, Output = Self>
+    + Mul<f32, Output = Self>
+    + Neg<Output = Self>
+{
+    /// Lanes per register.
+    const WIDTH: usize;
+    /// The same value in every lane.
+    fn splat(v: f32) -> Self;
+    /// Lane-wise `if a > v { a } else { v }`.
+    fn max(self, v: f32) -> Self;
+    /// Lane-wise `if a < v { a } else { v }`.
+    fn min(self, v: f32) -> Self;
+    /// `if_true` where `self < limit`, `if_false` elsewhere (NaN lanes take `if_false`).
+    fn select_lt(self, limit: f32, if_true: Self, if_false: Self) -> Self;
+    /// See [`F4::pow2_from_biased`].
+    fn pow2_from_biased(self) -> Self;
+    /// Lanes `WIDTH h .. WIDTH (h + 1)` of `a`.
+    fn load_lanes(a: &[f32; 8], h: usize) -> Self;
+    /// Writes the register to lanes `WIDTH h .. WIDTH (h + 1)` of `a`.
+    fn store_lanes(self, a: &mut [f32; 8], h: usize);
+}
+
+impl Wide for F4 {
+    const WIDTH: usize = 4;
+    #[inline(always)]
+    fn splat(v: f32) -> F4 {
+        F4::splat(v)
+    }
+    #[inline(always)]
+    fn max(self, v: f32) -> F4 {
+        F4::max(self, v)
+    }
+    #[inline(always)]
+    fn min(self, v: f32) -> F4 {
+        F4::min(self, v)
+    }
+    #[inline(always)]
+    fn select_lt(self, limit: f32, if_true: F4, if_false: F4) -> F4 {
+        F4::select_lt(self, limit, if_true, if_false)
+    }
+    #[inline(always)]
+    fn pow2_from_biased(self) -> F4 {
+        F4::pow2_from_biased(self)
+    }
+    #[inline(always)]
+    fn load_lanes(a: &[f32; 8], h: usize) -> F4 {
+        F4::new([a[4 * h], a[4 * h + 1], a[4 * h + 2], a[4 * h + 3]])
+    }
+    #[inline(always)]
+    fn store_lanes(self, a: &mut [f32; 8], h: usize) {
+        a[4 * h..4 * h + 4].copy_from_slice(&self.to_array());
+    }
+}
+
+/// Eight lanes in one AVX register.
+///
+/// Only for code compiled with AVX2 enabled (`#[target_feature(enable = "avx2")]`) and run
+/// after [`has_avx2`] said yes: its operations are AVX and AVX2 instructions, and nothing
+/// here checks the CPU again.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct Avx8(sse::__m256);
+
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx_op {
+    ($trait:ident, $fn:ident, $op:tt, $avx:ident) => {
+        impl $trait for Avx8 {
+            type Output = Avx8;
+            #[inline(always)]
+            fn $fn(self, o: Avx8) -> Avx8 {
+                // SAFETY: `Avx8` only exists in code that runs on AVX2 CPUs (see the type).
+                unsafe { Avx8(sse::$avx(self.0, o.0)) }
+            }
+        }
+        impl $trait<f32> for Avx8 {
+            type Output = Avx8;
+            #[inline(always)]
+            fn $fn(self, o: f32) -> Avx8 {
+                self $op <Avx8 as Wide>::splat(o)
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+avx_op!(Add, add, +, _mm256_add_ps);
+#[cfg(target_arch = "x86_64")]
+avx_op!(Sub, sub, -, _mm256_sub_ps);
+#[cfg(target_arch = "x86_64")]
+avx_op!(Mul, mul, *, _mm256_mul_ps);
+#[cfg(target_arch = "x86_64")]
+avx_op!(Div, div, /, _mm256_div_ps);
+
+#[cfg(target_arch = "x86_64")]
+impl Neg for Avx8 {
+    type Output = Avx8;
+    #[inline(always)]
+    fn neg(self) -> Avx8 {
+        // SAFETY: as for every `Avx8` operation. Flipping the sign bit is IEEE negation.
+        unsafe { Avx8(sse::_mm256_xor_ps(self.0, sse::_mm256_set1_ps(-0.0))) }
+    }
+}
+
+// SAFETY (every block below): `Avx8` only exists in code that runs on AVX2 CPUs. The
+// comparisons are the ordered, non-signalling `<` and `>` of the SSE forms, so NaN lanes
+// behave as in `F4`; MAXPS and MINPS return their second operand unless the first is
+// greater (smaller), as `F4::max` and `F4::min` do.
+#[cfg(target_arch = "x86_64")]
+impl Wide for Avx8 {
+    const WIDTH: usize = 8;
+    #[inline(always)]
+    fn splat(v: f32) -> Avx8 {
+        unsafe { Avx8(sse::_mm256_set1_ps(v)) }
+    }
+    #[inline(always)]
+    fn max(self, v: f32) -> Avx8 {
+        unsafe { Avx8(sse::_mm256_max_ps(self.0, sse::_mm256_set1_ps(v))) }
+    }
+    #[inline(always)]
+    fn min(self, v: f32) -> Avx8 {
+        unsafe { Avx8(sse::_mm256_min_ps(self.0, sse::_mm256_set1_ps(v))) }
+    }
+    #[inline(always)]
+    fn select_lt(self, limit: f32, if_true: Avx8, if_false: Avx8) -> Avx8 {
+        unsafe {
+            let m = sse::_mm256_cmp_ps::<{ sse::_CMP_LT_OQ }>(self.0, sse::_mm256_set1_ps(limit));
+            Avx8(sse::_mm256_blendv_ps(if_false.0, if_true.0, m))
+        }
+    }
+    #[inline(always)]
+    fn pow2_from_biased(self) -> Avx8 {
+        const TWO_POW_23_BITS: i32 = 0x4b00_0000;
+        unsafe {
+            let bits = sse::_mm256_castps_si256(self.0);
+            let e = sse::_mm256_sub_epi32(bits, sse::_mm256_set1_epi32(TWO_POW_23_BITS));
+            Avx8(sse::_mm256_castsi256_ps(sse::_mm256_slli_epi32::<23>(e)))
+        }
+    }
+    #[inline(always)]
+    fn load_lanes(a: &[f32; 8], _h: usize) -> Avx8 {
+        unsafe { Avx8(sse::_mm256_loadu_ps(a.as_ptr())) }
+    }
+    #[inline(always)]
+    fn store_lanes(self, a: &mut [f32; 8], _h: usize) {
+        unsafe { sse::_mm256_storeu_ps(a.as_mut_ptr(), self.0) }
+    }
+}
+
+/// Whether this CPU runs AVX2 code: the instructions (CPUID leaves 1 and 7) and the operating
+/// system's support for the AVX registers (XCR0), as the Intel SDM (vol. 1, 14.3) prescribes;
+/// asked once. `core` only, so `no_std` hosts get the wide kernels too.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_avx2() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    // 0 not asked yet, 1 no, 2 yes.
+    static STATE: AtomicU8 = AtomicU8::new(0);
+    match STATE.load(Ordering::Relaxed) {
+        1 => false,
+        2 => true,
+        _ => {
+            let yes = detect_avx2();
+            STATE.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
+            yes
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[cold]
+fn detect_avx2() -> bool {
+    #[target_feature(enable = "xsave")]
+    fn xcr0() -> u64 {
+        // SAFETY: only called after CPUID reported OSXSAVE, so XGETBV is enabled.
+        unsafe { sse::_xgetbv(0) }
+    }
+    let leaf1 = sse::__cpuid(1);
+    // OSXSAVE (ECX bit 27) and AVX (bit 28).
+    if leaf1.ecx & (0b11 << 27) != 0b11 << 27 {
+        return false;
+    }
+    // SAFETY: OSXSAVE is set, so the CPU has XSAVE (the feature `xcr0` is compiled with).
+    let os_saves_avx = unsafe { xcr0() } & 0b110 == 0b110;
+    // The maximum leaf must reach 7; then AVX2 is leaf 7 EBX bit 5.
+    os_saves_avx && sse::__cpuid(0).eax >= 7 && sse::__cpuid_count(7, 0).ebx & (1 << 5) != 0
 }
 
 /// A lane mask of [`F4`]: all bits set in a lane where a comparison held, none elsewhere.

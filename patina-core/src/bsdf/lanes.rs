@@ -47,7 +47,9 @@ use glam::{Vec2, Vec3};
 
 use crate::km::Optics;
 use crate::lanes::OpticsLanes;
-use crate::math::{F4, F8, M8};
+use crate::math::{exp_neg_wide, Wide, F4, F8, M8};
+#[cfg(target_arch = "x86_64")]
+use crate::math::{has_avx2, Avx8};
 use crate::spectrum::Spectrum;
 
 use super::albedo::locate;
@@ -229,6 +231,30 @@ impl LayeredMaterial<Vec3> {
                 })),
             };
         }
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: this CPU runs AVX2 code.
+            let points = unsafe { self.points_avx2(thickness) };
+            return LanesBsdf {
+                inner: Inner::Lanes(points),
+            };
+        }
+        LanesBsdf {
+            inner: Inner::Lanes(self.points_with::<F4>(thickness)),
+        }
+    }
+
+    /// [`Self::points_with`] compiled for AVX2: the Kubelka-Munk layers and the presences
+    /// eight lanes per register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn points_avx2(&self, thickness: &[F32s; MAX_LAYERS]) -> Points<'_> {
+        self.points_with::<Avx8>(thickness)
+    }
+
+    /// The lane-wise BSDF of a material without a thin film, `W::WIDTH` lanes per register.
+    #[inline(always)]
+    fn points_with<W: Wide>(&self, thickness: &[F32s; MAX_LAYERS]) -> Points<'_> {
         let count = self.count;
         // Thicknesses as `at` sanitises them, and bit `i` of `present[l]` is `d > 0`.
         let mut d = [[0.0f32; LANES]; MAX_LAYERS];
@@ -241,18 +267,18 @@ impl LayeredMaterial<Vec3> {
                 present[l] |= u32::from(keep) << i;
             }
         }
-        // Presences `w = -(e^(-d/d_q) - 1)` and the layers' optics, four lanes per register
-        // (the operations of `presence` and `Km::optics`, lane by lane).
+        // Presences `w = -(e^(-d/d_q) - 1)` and the layers' optics, across the lanes (the
+        // operations of `presence` and `Km::optics`, lane by lane).
         let mut w = [[0.0f32; LANES]; MAX_LAYERS];
         let mut layer_optics = [OpticsLanes::default(); MAX_LAYERS];
         for i in 0..MAX_LAYERS {
-            for h in 0..LANES / 4 {
-                let di = F4::new(core::array::from_fn(|k| d[i][4 * h + k]));
-                let (_, em1) = (di / F4::splat(self.d_quarters[i])).exp_neg();
-                w[i][4 * h..4 * h + 4].copy_from_slice(&(-em1).to_array());
+            for h in 0..LANES / W::WIDTH {
+                let di = W::load_lanes(&d[i], h);
+                let (_, em1) = exp_neg_wide(di / W::splat(self.d_quarters[i]));
+                (-em1).store_lanes(&mut w[i], h);
             }
             if i < count {
-                layer_optics[i] = self.layers[i].km.optics_lanes(&d[i]);
+                layer_optics[i] = self.layers[i].km.optics_lanes_with::<W>(&d[i]);
             }
         }
         let mut p = Points {
@@ -295,9 +321,7 @@ impl LayeredMaterial<Vec3> {
                 fill.classical(t, &wl, &optics);
             }
         }
-        LanesBsdf {
-            inner: Inner::Lanes(p),
-        }
+        p
     }
 }
 

@@ -68,7 +68,7 @@
 
 use core::f32::consts::PI;
 
-use crate::km::{over4, Optics, Optics4};
+use crate::km::{over_wide, Optics, WideOptics};
 use crate::math::F4;
 use crate::spectrum::Spectrum;
 
@@ -250,16 +250,16 @@ pub(in crate::bsdf) trait Physical<'a, S: Spectrum>: Fill<'a, S> {
         let mut big_r = sub_r;
         let mut base = 0;
         while base < S::CHANNELS {
-            let mut acc = Optics4::load(&substrate, base);
+            let mut acc = WideOptics::load(&substrate, base);
             for i in 0..=t {
-                acc = over4(Optics4::load(&optics[i], base), acc);
+                acc = over_wide(WideOptics::load(&optics[i], base), acc);
                 if let (true, Some(e)) = (i < t, elem[i]) {
-                    let e = Optics4 {
+                    let e = WideOptics {
                         r: F4::splat(e.r),
                         r_below: F4::splat(e.r_below),
                         t: F4::splat(e.t),
                     };
-                    acc = over4(e, acc);
+                    acc = over_wide(e, acc);
                 }
             }
             acc.r.store(&mut big_r, base);
