@@ -520,6 +520,89 @@ impl Wide for Avx8 {
     }
 }
 
+/// Eight 3-vectors as three [`F8`] (x, y, z), with glam's `Vec3` arithmetic lane by lane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Dir8 {
+    pub(crate) x: F8,
+    pub(crate) y: F8,
+    pub(crate) z: F8,
+}
+
+impl Add for Dir8 {
+    type Output = Dir8;
+    #[inline(always)]
+    fn add(self, o: Dir8) -> Dir8 {
+        Dir8 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+
+impl Sub for Dir8 {
+    type Output = Dir8;
+    #[inline(always)]
+    fn sub(self, o: Dir8) -> Dir8 {
+        Dir8 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+
+impl Dir8 {
+    /// The lanes of `v`.
+    #[inline(always)]
+    pub(crate) fn load(v: &crate::lanes::Vec3s) -> Dir8 {
+        Dir8 {
+            x: F8::load(&v.x),
+            y: F8::load(&v.y),
+            z: F8::load(&v.z),
+        }
+    }
+
+    /// The lanes as a [`crate::lanes::Vec3s`].
+    #[inline(always)]
+    pub(crate) fn to_vec3s(self) -> crate::lanes::Vec3s {
+        crate::lanes::Vec3s {
+            x: self.x.to_array(),
+            y: self.y.to_array(),
+            z: self.z.to_array(),
+        }
+    }
+
+    /// Every component times `k` (glam's `f32 * Vec3`, per lane).
+    #[inline(always)]
+    pub(crate) fn scale(self, k: F8) -> Dir8 {
+        Dir8 {
+            x: self.x * k,
+            y: self.y * k,
+            z: self.z * k,
+        }
+    }
+
+    /// glam's `Vec3::dot`, `(x x' + y y') + z z'`.
+    #[inline(always)]
+    pub(crate) fn dot(self, o: Dir8) -> F8 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    /// glam's `Vec3::normalize_or(Vec3::Z)`: `self * (1 / length)` where that factor is finite
+    /// and positive, `+z` elsewhere.
+    #[inline(always)]
+    pub(crate) fn normalize_or_z(self) -> Dir8 {
+        let rcp = F8::splat(1.0) / self.dot(self).sqrt();
+        let normal = rcp.gt(F8::splat(0.0)).and(rcp.lt(F8::splat(f32::INFINITY)));
+        Dir8 {
+            x: normal.select(self.x * rcp, F8::splat(0.0)),
+            y: normal.select(self.y * rcp, F8::splat(0.0)),
+            z: normal.select(self.z * rcp, F8::splat(1.0)),
+        }
+    }
+}
+
 /// Whether this CPU runs AVX2 code: the instructions (CPUID leaves 1 and 7) and the operating
 /// system's support for the AVX registers (XCR0), as the Intel SDM (vol. 1, 14.3) prescribes;
 /// asked once. `core` only, so `no_std` hosts get the wide kernels too.
@@ -586,6 +669,7 @@ impl F4 {
     compare!(ge, >=, _mm_cmpge_ps);
     compare!(lt, <, _mm_cmplt_ps);
     compare!(le, <=, _mm_cmple_ps);
+    compare!(eq, ==, _mm_cmpeq_ps);
 }
 
 impl M4 {
@@ -600,6 +684,20 @@ impl M4 {
         #[cfg(not(target_arch = "x86_64"))]
         M4(F4(core::array::from_fn(|i| {
             f32::from_bits(self.0 .0[i].to_bits() & o.0 .0[i].to_bits())
+        })))
+    }
+
+    /// Lane-wise or.
+    #[inline(always)]
+    pub(crate) fn or(self, o: M4) -> M4 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline.
+        unsafe {
+            M4(F4(sse::_mm_or_ps(self.0 .0, o.0 .0)))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        M4(F4(core::array::from_fn(|i| {
+            f32::from_bits(self.0 .0[i].to_bits() | o.0 .0[i].to_bits())
         })))
     }
 
@@ -686,6 +784,14 @@ lanewise_op8!(Sub, sub, -);
 lanewise_op8!(Mul, mul, *);
 lanewise_op8!(Div, div, /);
 
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        F8([-self.0[0], -self.0[1]])
+    }
+}
+
 macro_rules! compare8 {
     ($($name:ident),*) => {
         $(
@@ -748,7 +854,7 @@ impl F8 {
         F8([self.0[0].sqrt(), self.0[1].sqrt()])
     }
 
-    compare8!(gt, ge, lt, le);
+    compare8!(gt, ge, lt, le, eq);
 }
 
 impl M8 {
@@ -766,6 +872,12 @@ impl M8 {
     #[inline(always)]
     pub(crate) fn and(self, o: M8) -> M8 {
         M8([self.0[0].and(o.0[0]), self.0[1].and(o.0[1])])
+    }
+
+    /// Lane-wise or.
+    #[inline(always)]
+    pub(crate) fn or(self, o: M8) -> M8 {
+        M8([self.0[0].or(o.0[0]), self.0[1].or(o.0[1])])
     }
 
     /// `if_true` in the lanes of the mask, `if_false` in the others.

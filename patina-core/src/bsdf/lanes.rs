@@ -47,7 +47,7 @@ use glam::{Vec2, Vec3};
 
 use crate::km::Optics;
 use crate::lanes::OpticsLanes;
-use crate::math::{exp_neg_wide, Wide, F4, F8, M8};
+use crate::math::{exp_neg_wide, Dir8, Wide, F4, F8, M8};
 #[cfg(target_arch = "x86_64")]
 use crate::math::{has_avx2, Avx8};
 use crate::spectrum::Spectrum;
@@ -58,9 +58,10 @@ use super::coupling::physical::Physical;
 use super::layered::{unit, ActiveLobe, AlbedoRef, Escape, Fill, LayeredBsdf};
 use super::lobes::{LobeFresnel, Shape};
 use super::material::{LayeredMaterial, SubstrateData};
-use super::microfacet::ggx_eval_pdf_lanes;
-use super::phong::phong_eval_pdf;
-use super::{sampling, BsdfSample, SpecularCoupling, MAX_LAYERS, MAX_LOBES};
+use super::microfacet::{ggx_eval_pdf_lanes, ggx_sample_lanes};
+use super::phong::{phong_eval_pdf, phong_sample};
+use super::sampling::cosine_hemisphere_lanes;
+use super::{BsdfSample, SpecularCoupling, MAX_LAYERS, MAX_LOBES};
 
 pub use crate::lanes::{F32s, Vec3s, LANES};
 
@@ -473,18 +474,7 @@ impl<'a> Points<'a> {
         let (wo8, wi8) = (Dir8::load(wo), Dir8::load(wi));
         // `(wo + wi).normalize_or(Vec3::Z)` (glam: `self * (1 / length)` if that factor is
         // finite and positive), and `wo · h`, in glam's order of operations.
-        let s = Dir8 {
-            x: wo8.x + wi8.x,
-            y: wo8.y + wi8.y,
-            z: wo8.z + wi8.z,
-        };
-        let rcp = F8::splat(1.0) / s.dot(s).sqrt();
-        let normal = rcp.gt(F8::splat(0.0)).and(rcp.lt(F8::splat(f32::INFINITY)));
-        let h = Dir8 {
-            x: normal.select(s.x * rcp, F8::splat(0.0)),
-            y: normal.select(s.y * rcp, F8::splat(0.0)),
-            z: normal.select(s.z * rcp, F8::splat(1.0)),
-        };
+        let h = (wo8 + wi8).normalize_or_z();
         let cos_d = wo8.dot(h);
         let (mut xi, mut yi) = ([1.0f32; LANES], Vec3s::splat(Vec3::ONE));
         if F {
@@ -616,6 +606,8 @@ impl<'a> Points<'a> {
         }
         let xo = self.exits_out(&wo_unit);
         let mut probs = self.selections(&wo_unit, &xo);
+        let mut draw = [Draw::Cosine; LANES];
+        let mut alpha = [1.0f32; LANES];
         for l in 0..LANES {
             if !(valid[l] && probs.total[l] > 0.0) {
                 valid[l] = false;
@@ -634,12 +626,35 @@ impl<'a> Points<'a> {
                     }
                 }
             }
-            let wo_l = wo_unit.get(l);
-            let uv = Vec2::new(u[0][l], u[1][l]);
-            let w = if chosen < MAX_LOBES {
-                self.shape(chosen, l).sample(wo_l, uv)
+            draw[l] = if chosen == MAX_LOBES {
+                Draw::Cosine
             } else {
-                sampling::cosine_hemisphere(uv)
+                match self.shape(chosen, l) {
+                    Shape::Ggx(a) => {
+                        alpha[l] = a;
+                        Draw::Ggx
+                    }
+                    Shape::Phong(e) => {
+                        let uv = Vec2::new(u[0][l], u[1][l]);
+                        wi.set(l, phong_sample(wo_unit.get(l), e, uv));
+                        Draw::Phong
+                    }
+                }
+            };
+        }
+        // Both samplers across the lanes (each lane keeps the one it chose); Phong's `powf`
+        // has no lane form and was drawn above.
+        let u8 = [F8::load(&u[0]), F8::load(&u[1])];
+        let ggx = ggx_sample_lanes(Dir8::load(&wo_unit), F8::load(&alpha), u8).to_vec3s();
+        let cosine = cosine_hemisphere_lanes(u8).to_vec3s();
+        for l in 0..LANES {
+            if !valid[l] {
+                continue;
+            }
+            let w = match draw[l] {
+                Draw::Ggx => ggx.get(l),
+                Draw::Cosine => cosine.get(l),
+                Draw::Phong => wi.get(l),
             };
             match unit(w) {
                 Some(w) => wi.set(l, w),
@@ -669,35 +684,18 @@ impl<'a> Points<'a> {
     }
 }
 
+/// The sampler a lane of [`LanesBsdf::sample`] chose.
+#[derive(Clone, Copy)]
+enum Draw {
+    Ggx,
+    Phong,
+    Cosine,
+}
+
 /// Lobe-selection weights of every lane by slot (diffuse last), and their sums.
 struct Selection {
     p: [F32s; MAX_LOBES + 1],
     total: F32s,
-}
-
-/// Eight directions in registers.
-#[derive(Clone, Copy)]
-struct Dir8 {
-    x: F8,
-    y: F8,
-    z: F8,
-}
-
-impl Dir8 {
-    #[inline(always)]
-    fn load(v: &Vec3s) -> Dir8 {
-        Dir8 {
-            x: F8::load(&v.x),
-            y: F8::load(&v.y),
-            z: F8::load(&v.z),
-        }
-    }
-
-    /// glam's `Vec3::dot`, `(x x' + y y') + z z'`.
-    #[inline(always)]
-    fn dot(self, o: Dir8) -> F8 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
 }
 
 /// `unit(wo)` and `unit(wi)` of every lane, and whether both exist; lanes where they do not

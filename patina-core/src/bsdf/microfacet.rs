@@ -17,8 +17,8 @@
 use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
-use super::sampling::sincos_turn;
-use crate::math::F8;
+use super::sampling::{sincos_turn, sincos_turn_lanes};
+use crate::math::{Dir8, F8};
 
 /// The smallest GGX roughness used; smaller values (including 0) are raised to it.
 pub const ALPHA_MIN: f32 = 1e-3;
@@ -96,6 +96,33 @@ pub fn ggx_sample(wo: Vec3, alpha: f32, u: Vec2) -> Vec3 {
     let hs = Vec3::new(sin_t * c, sin_t * s, z) + v;
     let h = Vec3::new(hs.x * alpha, hs.y * alpha, hs.z.max(0.0)).normalize_or(Vec3::Z);
     2.0 * wo.dot(h) * h - wo
+}
+
+/// [`ggx_sample`] at eight lanes (each its own `wo`, roughness and random numbers), bit for
+/// bit.
+#[inline(always)]
+pub(crate) fn ggx_sample_lanes(wo: Dir8, alpha: F8, u: [F8; 2]) -> Dir8 {
+    let v = Dir8 {
+        x: wo.x * alpha,
+        y: wo.y * alpha,
+        z: wo.z,
+    }
+    .normalize_or_z();
+    let (s, c) = sincos_turn_lanes(u[0]);
+    let z = (F8::splat(1.0) - u[1]) * (v.z + 1.0) - v.z;
+    let sin_t = (F8::splat(1.0) - z * z).clamp_keep_nan(0.0, 1.0).sqrt();
+    let hs = Dir8 {
+        x: sin_t * c,
+        y: sin_t * s,
+        z,
+    } + v;
+    let h = Dir8 {
+        x: hs.x * alpha,
+        y: hs.y * alpha,
+        z: hs.z.max(0.0),
+    }
+    .normalize_or_z();
+    h.scale(wo.dot(h) * 2.0) - wo
 }
 
 /// The Phong exponent with the same peak as GGX roughness `alpha`, `2/α² - 2`

@@ -5,8 +5,10 @@
 //! orthonormal basis, revisited", JCGT 6(1)); [`cosine_hemisphere`] maps the unit square to
 //! directions with density `cos θ / π` (Malley's method: uniform on the disk, projected up).
 
-use core::f32::consts::{FRAC_1_PI, TAU};
+use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
+
+use crate::math::{Dir8, F8};
 
 /// The mirror image of `w` about the normal: `(-x, -y, z)`.
 #[inline]
@@ -28,12 +30,90 @@ pub fn basis(n: Vec3) -> (Vec3, Vec3) {
     )
 }
 
-/// `(sin φ, cos φ)` for `φ = 2π u`.
+/// `(sin φ, cos φ)` for `φ = 2π u`, to within 2e-7 of the exact values for every `u` in
+/// `[0, 1)` (tested against `f64`; any finite `u` works, `|u| < 2^22` at that accuracy).
+///
+/// With the angle in turns the range reduction is exact: `u` less its nearest quarter turn
+/// leaves `t` in `[-1/8, 1/8]` turn (the subtraction is exact by Sterbenz's lemma), where the
+/// Taylor series of `sin 2πt` to `t⁹` and of `cos 2πt` to
+/// `t¹⁰` are within 2e-9; the quarter turn then swaps and negates. Straight-line arithmetic,
+/// so [`sincos_turn_lanes`] gives the same bits eight lanes at a time (`libm::sincosf`, used
+/// before, branches and cannot run across lanes).
 #[inline]
 #[must_use]
 pub fn sincos_turn(u: f32) -> (f32, f32) {
-    libm::sincosf(TAU * u)
+    // `u = q/4 + t`: `q` the nearest quarter turn, `t` exact by Sterbenz's lemma; `m` is
+    // `q` modulo 4 (in -2..2), exactly.
+    let q = (u * 4.0 + ROUND) - ROUND;
+    let t = u - q * 0.25;
+    let m = q - ((q * 0.25 + ROUND) - ROUND) * 4.0;
+    let x = t * t;
+    let s = t * (S1 + x * (S3 + x * (S5 + x * (S7 + x * S9))));
+    let c = 1.0 + x * (C2 + x * (C4 + x * (C6 + x * (C8 + x * C10))));
+    // The quarter turn swaps and negates, without a branch on it (random `u` would make one
+    // unpredictable): odd quarters swap sine and cosine, and the signs follow.
+    let swap = (m == 1.0) | (m == -1.0);
+    let sin_sign = if (m == 2.0) | (m == -2.0) | (m == -1.0) {
+        -1.0
+    } else {
+        1.0
+    };
+    let cos_sign = if (m == 1.0) | (m == 2.0) | (m == -2.0) {
+        -1.0
+    } else {
+        1.0
+    };
+    let (a, b) = if swap { (c, s) } else { (s, c) };
+    (a * sin_sign, b * cos_sign)
 }
+
+/// [`sincos_turn`] at eight lanes, bit for bit.
+#[inline(always)]
+pub(crate) fn sincos_turn_lanes(u: F8) -> (F8, F8) {
+    let q = (u * 4.0 + ROUND) - ROUND;
+    let t = u - q * 0.25;
+    let m = q - ((q * 0.25 + ROUND) - ROUND) * 4.0;
+    let x = t * t;
+    let s = t * ((((x * S9 + S7) * x + S5) * x + S3) * x + S1);
+    let c = ((((x * C10 + C8) * x + C6) * x + C4) * x + C2) * x + 1.0;
+    let is = |v: f32| m.eq(F8::splat(v));
+    let swap = is(1.0).or(is(-1.0));
+    let (minus, plus) = (F8::splat(-1.0), F8::splat(1.0));
+    let sin_sign = is(2.0).or(is(-2.0)).or(is(-1.0)).select(minus, plus);
+    let cos_sign = is(1.0).or(is(2.0)).or(is(-2.0)).select(minus, plus);
+    let (a, b) = (swap.select(c, s), swap.select(s, c));
+    (a * sin_sign, b * cos_sign)
+}
+
+/// [`cosine_hemisphere`] at eight lanes, bit for bit.
+#[inline(always)]
+pub(crate) fn cosine_hemisphere_lanes(u: [F8; 2]) -> Dir8 {
+    let r2 = u[0].clamp_keep_nan(0.0, 1.0);
+    let r = r2.sqrt();
+    let (s, c) = sincos_turn_lanes(u[1]);
+    Dir8 {
+        x: r * c,
+        y: r * s,
+        z: (F8::splat(1.0) - r2).sqrt(),
+    }
+}
+
+/// 1.5 * 2^23: adding and subtracting it rounds to the nearest integer (ties to even).
+const ROUND: f32 = 12_582_912.0;
+/// The Taylor coefficients of `sin 2πt` and `cos 2πt` in `t`: `±(2π)^k / k!`.
+const TAU64: f64 = core::f64::consts::TAU;
+const S1: f32 = TAU64 as f32;
+const S3: f32 = (-TAU64 * TAU64 * TAU64 / 6.0) as f32;
+const S5: f32 = (TAU64 * TAU64 * TAU64 * TAU64 * TAU64 / 120.0) as f32;
+const S7: f32 = (-TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 / 5040.0) as f32;
+const S9: f32 =
+    (TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 / 362_880.0) as f32;
+const C2: f32 = (-TAU64 * TAU64 / 2.0) as f32;
+const C4: f32 = (TAU64 * TAU64 * TAU64 * TAU64 / 24.0) as f32;
+const C6: f32 = (-TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 / 720.0) as f32;
+const C8: f32 = (TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 / 40_320.0) as f32;
+const C10: f32 = (-TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64 * TAU64
+    / 3_628_800.0) as f32;
 
 /// A cosine-distributed direction on the upper hemisphere (`z >= 0`) from `u` in `[0, 1)²`.
 #[inline]
@@ -54,6 +134,7 @@ pub fn cosine_hemisphere_pdf(w: Vec3) -> f32 {
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
 
     #[test]
@@ -76,6 +157,45 @@ mod tests {
             }
             assert!((t.cross(b) - n).length() < 1e-5, "right-handed at {n}");
         }
+    }
+
+    #[test]
+    fn sincos_turn_matches_f64_and_its_lanes() {
+        let mut worst = 0.0f64;
+        let n = 1u32 << 20;
+        let mut lanes = [0.0f32; 8];
+        for i in 0..n {
+            let u = i as f32 / n as f32;
+            let (s, c) = sincos_turn(u);
+            let phi = core::f64::consts::TAU * u as f64;
+            worst = worst
+                .max((s as f64 - phi.sin()).abs())
+                .max((c as f64 - phi.cos()).abs());
+            lanes[i as usize % 8] = u;
+            if i % 8 == 7 {
+                let (ls, lc) = sincos_turn_lanes(F8::load(&lanes));
+                let (ls, lc) = (ls.to_array(), lc.to_array());
+                for (l, &v) in lanes.iter().enumerate() {
+                    let (s, c) = sincos_turn(v);
+                    assert_eq!(
+                        (ls[l].to_bits(), lc[l].to_bits()),
+                        (s.to_bits(), c.to_bits())
+                    );
+                }
+            }
+        }
+        std::eprintln!("sincos_turn: worst error {worst:e} over {n} turns");
+        assert!(worst < 2e-7, "worst error {worst}");
+        // The quarter turns are exact, and the ends of [0, 1) close the circle.
+        assert_eq!(sincos_turn(0.0), (0.0, 1.0));
+        assert_eq!(sincos_turn(0.25), (1.0, 0.0));
+        assert_eq!(sincos_turn(0.5), (-0.0, -1.0));
+        assert_eq!(sincos_turn(0.75), (-1.0, -0.0));
+        let (s, c) = sincos_turn(1.0 - f32::EPSILON / 2.0);
+        assert!(s < 0.0 && s > -1e-6 && c == 1.0);
+        assert!(sincos_turn(f32::NAN).0.is_nan());
+        let (s, c) = sincos_turn(-1e30);
+        assert!(((s * s + c * c) - 1.0).abs() < 1e-6);
     }
 
     #[test]
