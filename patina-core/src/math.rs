@@ -389,6 +389,10 @@ pub(crate) trait Wide:
     fn select_lt(self, limit: f32, if_true: Self, if_false: Self) -> Self;
     /// See [`F4::pow2_from_biased`].
     fn pow2_from_biased(self) -> Self;
+    /// Square root of every lane (correctly rounded).
+    fn sqrt(self) -> Self;
+    /// Lane-wise [`f32::clamp`]: `lo` below `lo`, `hi` above `hi`, NaN stays NaN.
+    fn clamp_keep_nan(self, lo: f32, hi: f32) -> Self;
     /// Lanes `WIDTH h .. WIDTH (h + 1)` of `a`.
     fn load_lanes(a: &[f32; 8], h: usize) -> Self;
     /// Writes the register to lanes `WIDTH h .. WIDTH (h + 1)` of `a`.
@@ -416,6 +420,14 @@ impl Wide for F4 {
     #[inline(always)]
     fn pow2_from_biased(self) -> F4 {
         F4::pow2_from_biased(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> F4 {
+        F4::sqrt(self)
+    }
+    #[inline(always)]
+    fn clamp_keep_nan(self, lo: f32, hi: f32) -> F4 {
+        F4::clamp_keep_nan(self, lo, hi)
     }
     #[inline(always)]
     fn load_lanes(a: &[f32; 8], h: usize) -> F4 {
@@ -508,6 +520,20 @@ impl Wide for Avx8 {
             let bits = sse::_mm256_castps_si256(self.0);
             let e = sse::_mm256_sub_epi32(bits, sse::_mm256_set1_epi32(TWO_POW_23_BITS));
             Avx8(sse::_mm256_castsi256_ps(sse::_mm256_slli_epi32::<23>(e)))
+        }
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Avx8 {
+        unsafe { Avx8(sse::_mm256_sqrt_ps(self.0)) }
+    }
+    #[inline(always)]
+    fn clamp_keep_nan(self, lo: f32, hi: f32) -> Avx8 {
+        unsafe {
+            let (l, h) = (sse::_mm256_set1_ps(lo), sse::_mm256_set1_ps(hi));
+            let below = sse::_mm256_cmp_ps::<{ sse::_CMP_LT_OQ }>(self.0, l);
+            let x = sse::_mm256_blendv_ps(self.0, l, below);
+            let above = sse::_mm256_cmp_ps::<{ sse::_CMP_GT_OQ }>(x, h);
+            Avx8(sse::_mm256_blendv_ps(x, h, above))
         }
     }
     #[inline(always)]
@@ -855,6 +881,49 @@ impl F8 {
     }
 
     compare8!(gt, ge, lt, le, eq);
+}
+
+impl Wide for F8 {
+    const WIDTH: usize = 8;
+    #[inline(always)]
+    fn splat(v: f32) -> F8 {
+        F8::splat(v)
+    }
+    #[inline(always)]
+    fn max(self, v: f32) -> F8 {
+        F8::max(self, v)
+    }
+    #[inline(always)]
+    fn min(self, v: f32) -> F8 {
+        F8::min(self, v)
+    }
+    #[inline(always)]
+    fn select_lt(self, limit: f32, if_true: F8, if_false: F8) -> F8 {
+        F8([
+            self.0[0].select_lt(limit, if_true.0[0], if_false.0[0]),
+            self.0[1].select_lt(limit, if_true.0[1], if_false.0[1]),
+        ])
+    }
+    #[inline(always)]
+    fn pow2_from_biased(self) -> F8 {
+        F8([self.0[0].pow2_from_biased(), self.0[1].pow2_from_biased()])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> F8 {
+        F8::sqrt(self)
+    }
+    #[inline(always)]
+    fn clamp_keep_nan(self, lo: f32, hi: f32) -> F8 {
+        F8::clamp_keep_nan(self, lo, hi)
+    }
+    #[inline(always)]
+    fn load_lanes(a: &[f32; 8], _h: usize) -> F8 {
+        F8::load(a)
+    }
+    #[inline(always)]
+    fn store_lanes(self, a: &mut [f32; 8], _h: usize) {
+        *a = self.to_array();
+    }
 }
 
 impl M8 {

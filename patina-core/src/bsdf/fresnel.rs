@@ -22,7 +22,7 @@
 // `!(x > 0.0)` is deliberate: NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::math::{F4, F8};
+use crate::math::{Wide, F4, F8};
 use crate::spectrum::Spectrum;
 
 /// Exact unpolarised Fresnel reflectance of a smooth dielectric interface.
@@ -90,30 +90,37 @@ impl<S: Spectrum> ConductorTerms<S> {
 #[inline]
 #[must_use]
 pub fn conductor_terms<S: Spectrum>(cos_i: f32, terms: ConductorTerms<S>) -> S {
-    let c = cos_i.clamp(0.0, 1.0);
-    let c2 = c * c;
-    let s2 = 1.0 - c2;
-    let s4 = s2 * s2;
-    let two_c = 2.0 * c;
     // Four channels per step (one SSE register for RGB): the square roots and the division run
     // once for all channels, with the same operations as the one-channel form, so the same bits.
+    let c = F4::splat(cos_i.clamp(0.0, 1.0));
     let mut out = terms.n2_minus_k2;
     let mut base = 0;
     while base < S::CHANNELS {
         let a_ = F4::load(&terms.n2_minus_k2, base);
         let b_ = F4::load(&terms.four_n2k2, base);
-        let t0 = a_ - s2;
-        let a2b2 = (t0 * t0 + b_).sqrt();
-        let a = ((a2b2 + t0) * 0.5).max(0.0).sqrt();
-        let t1 = a2b2 + c2;
-        let t2 = a * two_c;
-        let t3 = a2b2 * c2 + s4;
-        let t4 = t2 * s2;
-        let f = (t1 - t2) * t3 / ((t1 + t2) * (t3 + t4)).max(f32::MIN_POSITIVE);
-        f.clamp_keep_nan(0.0, 1.0).store(&mut out, base);
+        conductor_wide(c, a_, b_).store(&mut out, base);
         base += 4;
     }
     out
+}
+
+/// The closed form of [`conductor_terms`] in every lane of a register, for a clamped cosine
+/// `c` and the index terms `η² - κ²`, `4 η² κ²` (channels or shading points as lanes).
+#[inline(always)]
+fn conductor_wide<W: Wide>(c: W, n2_minus_k2: W, four_n2k2: W) -> W {
+    let c2 = c * c;
+    let s2 = W::splat(1.0) - c2;
+    let s4 = s2 * s2;
+    let two_c = c * 2.0;
+    let t0 = n2_minus_k2 - s2;
+    let a2b2 = (t0 * t0 + four_n2k2).sqrt();
+    let a = ((a2b2 + t0) * 0.5).max(0.0).sqrt();
+    let t1 = a2b2 + c2;
+    let t2 = a * two_c;
+    let t3 = a2b2 * c2 + s4;
+    let t4 = t2 * s2;
+    let f = (t1 - t2) * t3 / ((t1 + t2) * (t3 + t4)).max(f32::MIN_POSITIVE);
+    f.clamp_keep_nan(0.0, 1.0)
 }
 
 /// [`dielectric`] at eight cosines, lane `l` bit for bit `dielectric(cos_i[l], eta)`.
@@ -143,20 +150,11 @@ pub(crate) fn schlick_lanes(cos_i: F8, f0: f32) -> F8 {
 /// of `conductor_terms(cos_i[l], terms)` when `n2_minus_k2`, `four_n2k2` are that channel's.
 #[inline(always)]
 pub(crate) fn conductor_channel_lanes(cos_i: F8, n2_minus_k2: f32, four_n2k2: f32) -> F8 {
-    let c = cos_i.clamp_keep_nan(0.0, 1.0);
-    let c2 = c * c;
-    let s2 = F8::splat(1.0) - c2;
-    let s4 = s2 * s2;
-    let two_c = c * 2.0;
-    let t0 = F8::splat(n2_minus_k2) - s2;
-    let a2b2 = (t0 * t0 + four_n2k2).sqrt();
-    let a = ((a2b2 + t0) * 0.5).max(0.0).sqrt();
-    let t1 = a2b2 + c2;
-    let t2 = a * two_c;
-    let t3 = a2b2 * c2 + s4;
-    let t4 = t2 * s2;
-    let f = (t1 - t2) * t3 / ((t1 + t2) * (t3 + t4)).max(f32::MIN_POSITIVE);
-    f.clamp_keep_nan(0.0, 1.0)
+    conductor_wide(
+        cos_i.clamp_keep_nan(0.0, 1.0),
+        F8::splat(n2_minus_k2),
+        F8::splat(four_n2k2),
+    )
 }
 
 /// Normal-incidence reflectance of a dielectric, `((η - 1) / (η + 1))²`.
