@@ -30,15 +30,15 @@ pub fn basis(n: Vec3) -> (Vec3, Vec3) {
     )
 }
 
-/// `(sin φ, cos φ)` for `φ = 2π u`, to within 2e-7 of the exact values for every `u` in
-/// `[0, 1)` (tested against `f64`; any finite `u` works, `|u| < 2^22` at that accuracy).
+/// `(sin φ, cos φ)` for `φ = 2π u`, to within 2e-7 of the exact values for every `u` with
+/// `|u| < 2^20` (tested against `f64`); larger finite `u` still give a unit pair.
 ///
 /// With the angle in turns the range reduction is exact: `u` less its nearest quarter turn
 /// leaves `t` in `[-1/8, 1/8]` turn (the subtraction is exact by Sterbenz's lemma), where the
-/// Taylor series of `sin 2πt` to `t⁹` and of `cos 2πt` to
-/// `t¹⁰` are within 2e-9; the quarter turn then swaps and negates. Straight-line arithmetic,
-/// so [`sincos_turn_lanes`] gives the same bits eight lanes at a time (`libm::sincosf`, used
-/// before, branches and cannot run across lanes).
+/// Taylor series of `sin 2πt` to `t⁹` and of `cos 2πt` to `t¹⁰` are within 2e-9; the quarter
+/// turn then swaps and negates. Straight-line arithmetic, so its lane form
+/// (`sincos_turn_lanes`, used by the lane-wise BSDF) gives the same bits eight lanes at a
+/// time; `libm::sincosf`, used before, branches and cannot run across lanes.
 #[inline]
 #[must_use]
 pub fn sincos_turn(u: f32) -> (f32, f32) {
@@ -194,6 +194,15 @@ mod tests {
         let (s, c) = sincos_turn(1.0 - f32::EPSILON / 2.0);
         assert!(s < 0.0 && s > -1e-6 && c == 1.0);
         assert!(sincos_turn(f32::NAN).0.is_nan());
+        for whole in [-3.0f32, 7.0, 1000.0, 524_288.0] {
+            for k in 0..64 {
+                let u = whole + k as f32 / 64.0 + 0.003;
+                let (s, c) = sincos_turn(u);
+                let phi = core::f64::consts::TAU * u as f64;
+                assert!((s as f64 - phi.sin()).abs() < 2e-7, "{u}");
+                assert!((c as f64 - phi.cos()).abs() < 2e-7, "{u}");
+            }
+        }
         let (s, c) = sincos_turn(-1e30);
         assert!(((s * s + c * c) - 1.0).abs() < 1e-6);
     }
