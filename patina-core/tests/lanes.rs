@@ -2,7 +2,7 @@
 //! thicknesses (a quarter absent, some NaN, negative, infinite or sub-nanometre), random
 //! directions (some below the horizon, some not unit length) and random numbers, for every
 //! coupling, 0-4 layers, GGX and Phong interfaces with dielectric and Schlick Fresnel, metal
-//! and diffuse substrates, and a thin-film material (the documented scalar fallback), every
+//! and diffuse substrates, and a thin-film material (most of its lanes under 320 nm), every
 //! lane of `at_lanes` + `eval` / `pdf` / `sample` must equal `at` + the scalar call **bit for
 //! bit**: the lane-wise code runs the same IEEE operations in the same order, so any
 //! difference, even of one ulp, is a bug (a reordered sum, a missed branch). The largest
@@ -156,15 +156,23 @@ fn lanes_equal_the_scalar_path_bit_for_bit() {
     let batches = 40;
     for (name, m) in &mats {
         for batch in 0..batches {
-            let th: [[f32; LANES]; 4] =
-                core::array::from_fn(|i| core::array::from_fn(|_| thickness(&mut rng, i)));
+            // A thin film is active below 300 nm of its layer: most lanes there.
+            let film = m.has_thin_film();
+            let th: [[f32; LANES]; 4] = core::array::from_fn(|i| {
+                core::array::from_fn(|_| {
+                    if film && i == 0 && rng.f32_in(0.0..1.0) < 0.7 {
+                        rng.f32_in(0.0..0.32)
+                    } else {
+                        thickness(&mut rng, i)
+                    }
+                })
+            });
             let wo = Vec3s::from_fn(|_| direction(&mut rng));
             let wi = Vec3s::from_fn(|_| direction(&mut rng));
             let u_lobe: [f32; LANES] = core::array::from_fn(|_| rng.f32_in(0.0..1.0));
             let u: [[f32; LANES]; 2] =
                 core::array::from_fn(|_| core::array::from_fn(|_| rng.f32_in(0.0..1.0)));
             let lanes = m.at_lanes(&th);
-            assert_eq!(lanes.is_scalar_fallback(), m.has_thin_film());
             let f = lanes.eval(&wo, &wi);
             let pdf = lanes.pdf(&wo, &wi);
             let s = lanes.sample(&wo, &u_lobe, &u);

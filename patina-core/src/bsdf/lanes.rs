@@ -33,9 +33,9 @@
 //! table lookups (the albedo and escape tables at each lane's cosine), Phong lobes (`powf`),
 //! the lobe choice of `sample` and its direction draw.
 //!
-//! A material with a thin film ([`LayeredMaterial::with_thin_film`]) is not done lane-wise:
-//! `at_lanes` then keeps one scalar [`LayeredBsdf`] per lane and every call goes through the
-//! scalar path lane by lane (the same results; no faster).
+//! A thin film on the metal ([`LayeredMaterial::with_thin_film`]) is a per-lane thickness and
+//! coherence: lanes without one have coherence 0 (so the layers keep all of `f`), and its term
+//! is evaluated across the lanes with the tint looked up lane by lane.
 //!
 //! Nothing allocates; a [`LanesBsdf`] lives on the stack (a few KiB).
 
@@ -50,12 +50,15 @@ use crate::lanes::OpticsLanes;
 use crate::math::{exp_neg_wide, Dir8, Wide, F4, F8, M8};
 #[cfg(target_arch = "x86_64")]
 use crate::math::{has_avx2, Avx8};
+use crate::optics::film_table::FilmTable;
 use crate::spectrum::Spectrum;
 
 use super::albedo::locate;
 use super::coupling::dh96::Classical;
 use super::coupling::physical::Physical;
-use super::layered::{unit, ActiveLobe, AlbedoRef, Escape, Fill, LayeredBsdf};
+#[cfg(doc)]
+use super::layered::LayeredBsdf;
+use super::layered::{unit, ActiveLobe, AlbedoRef, Escape, Fill};
 use super::lobes::{LobeFresnel, Shape};
 use super::material::{LayeredMaterial, SubstrateData};
 use super::microfacet::{ggx_eval_pdf_lanes, ggx_sample_lanes};
@@ -129,7 +132,7 @@ const EMPTY_ESCAPE: EscapeSlot = EscapeSlot {
     coef: [[0.0; 4]; LANES],
 };
 
-/// The lane-wise BSDF proper (a material without a thin film).
+/// The lane-wise BSDF proper.
 #[derive(Clone, Copy, Debug)]
 struct Points<'a> {
     material: &'a LayeredMaterial<Vec3>,
@@ -148,20 +151,18 @@ struct Points<'a> {
     exit_w: F32s,
     diffuse: Vec3s,
     diffuse_albedo: Vec3s,
+    /// The thin film on the metal per lane (`LayeredBsdf`'s `film`): its thickness (nm) and
+    /// coherence, 0 where the lane has none.
+    film_nm: F32s,
+    film_coherence: F32s,
+    /// Whether some lane has a film.
+    film: bool,
 }
 
 /// The BSDF at [`LANES`] shading points of one material. See the [module documentation](self).
 #[derive(Clone, Copy, Debug)]
 pub struct LanesBsdf<'a> {
-    inner: Inner<'a>,
-}
-
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Copy, Debug)]
-enum Inner<'a> {
-    Lanes(Points<'a>),
-    /// A material with a thin film: the scalar BSDF per lane.
-    Scalar([LayeredBsdf<'a, Vec3>; LANES]),
+    points: Points<'a>,
 }
 
 /// One lane of [`Points`] as the couplings' [`Fill`].
@@ -223,25 +224,14 @@ impl LayeredMaterial<Vec3> {
     /// ignored; NaN, negative and infinite thicknesses taken as 0). See [`super::lanes`].
     #[must_use]
     pub fn at_lanes(&self, thickness: &[F32s; MAX_LAYERS]) -> LanesBsdf<'_> {
-        if self.film.is_some() {
-            return LanesBsdf {
-                inner: Inner::Scalar(core::array::from_fn(|l| {
-                    self.at(&core::array::from_fn::<f32, MAX_LAYERS, _>(|i| {
-                        thickness[i][l]
-                    }))
-                })),
-            };
-        }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: this CPU runs AVX2 code.
             let points = unsafe { self.points_avx2(thickness) };
-            return LanesBsdf {
-                inner: Inner::Lanes(points),
-            };
+            return LanesBsdf { points };
         }
         LanesBsdf {
-            inner: Inner::Lanes(self.points_with::<F4>(thickness)),
+            points: self.points_with::<F4>(thickness),
         }
     }
 
@@ -253,7 +243,7 @@ impl LayeredMaterial<Vec3> {
         self.points_with::<Avx8>(thickness)
     }
 
-    /// The lane-wise BSDF of a material without a thin film, `W::WIDTH` lanes per register.
+    /// The lane-wise BSDF of this material, `W::WIDTH` lanes per register.
     #[inline(always)]
     fn points_with<W: Wide>(&self, thickness: &[F32s; MAX_LAYERS]) -> Points<'_> {
         let count = self.count;
@@ -294,6 +284,9 @@ impl LayeredMaterial<Vec3> {
             exit_w: [0.0; LANES],
             diffuse: Vec3s::ZERO,
             diffuse_albedo: Vec3s::ZERO,
+            film_nm: [0.0; LANES],
+            film_coherence: [0.0; LANES],
+            film: false,
         };
         for j in (0..count).rev() {
             p.order[p.order_len] = j;
@@ -320,6 +313,17 @@ impl LayeredMaterial<Vec3> {
                 fill.physical(t, &wl, &optics);
             } else {
                 fill.classical(t, &wl, &optics);
+            }
+            // The film as `at` sets it (the same operations).
+            if let (Some(_), SubstrateData::Conductor(_)) = (&self.film, &self.substrate) {
+                let nm = d[0][l] * 1000.0;
+                let above: f32 = wl[1..=t].iter().map(|w| 1.0 - w).product();
+                let coherence = FilmTable::coherence(nm) * above;
+                if nm > 0.0 && nm < FilmTable::max_thickness_nm() && coherence > 0.0 {
+                    p.film_nm[l] = nm;
+                    p.film_coherence[l] = coherence;
+                    p.film = true;
+                }
             }
         }
         p
@@ -476,12 +480,18 @@ impl<'a> Points<'a> {
         // finite and positive), and `wo · h`, in glam's order of operations.
         let h = (wo8 + wi8).normalize_or_z();
         let cos_d = wo8.dot(h);
+        // A thin film hands the layers over only the share `keep` it is not coherent (1 in
+        // lanes without one; the film does not enter the density).
+        let coherence = F8::load(&self.film_coherence);
+        let keep = F8::splat(1.0) - coherence;
         let (mut xi, mut yi) = ([1.0f32; LANES], Vec3s::splat(Vec3::ONE));
         if F {
             for l in 0..LANES {
-                let (x, y) = self.exits(l, wi.z[l]);
-                xi[l] = x;
-                yi.set(l, y);
+                if 1.0 - self.film_coherence[l] > 0.0 {
+                    let (x, y) = self.exits(l, wi.z[l]);
+                    xi[l] = x;
+                    yi.set(l, y);
+                }
             }
         }
         let coupling = F8::load(xo) * F8::load(&xi);
@@ -504,10 +514,10 @@ impl<'a> Points<'a> {
             if F {
                 let c = M8::from_bools(&s.coupled).select(coupling, F8::splat(1.0));
                 let fr = self.fresnel(k).eval_mix_lanes(cos_d, F8::load(&s.mix));
-                let vc = v * c;
+                let vck = v * c * keep;
                 for (ch, f) in f.iter_mut().enumerate() {
                     let w = F8::load(s.weight.channel(ch));
-                    *f = active.select(*f + w * fr[ch] * vc, *f);
+                    *f = active.select(*f + w * fr[ch] * vck, *f);
                 }
             }
             if P {
@@ -516,11 +526,19 @@ impl<'a> Points<'a> {
         }
         let mut out = Vec3s::ZERO;
         if F {
-            for (ch, f) in f.iter().enumerate() {
+            let kept = keep.gt(F8::splat(0.0));
+            for (ch, f) in f.iter_mut().enumerate() {
                 let d = F8::load(self.diffuse.channel(ch))
                     * F8::load(yo.channel(ch))
-                    * F8::load(yi.channel(ch));
-                *out.channel_mut(ch) = (*f + d).to_array();
+                    * F8::load(yi.channel(ch))
+                    * keep;
+                *f = kept.select(*f + d, *f);
+            }
+            if self.film {
+                self.add_film(&wo8, &wi8, &h, cos_d, coherence, &mut f);
+            }
+            for (ch, f) in f.iter().enumerate() {
+                *out.channel_mut(ch) = f.to_array();
             }
         }
         if P {
@@ -528,6 +546,33 @@ impl<'a> Points<'a> {
             pdf = (pdf + diffuse) / F8::load(&probs.total);
         }
         (out, pdf.to_array())
+    }
+
+    /// The thin film's term `c F_metal tint D G / (4 μo μi)` added to `f` in the lanes that
+    /// have a film, as [`LayeredBsdf`]'s `evaluate` adds it (the tint looked up per lane).
+    #[inline(always)]
+    fn add_film(&self, wo: &Dir8, wi: &Dir8, h: &Dir8, cos_d: F8, coherence: F8, f: &mut [F8; 3]) {
+        let (Some(table), SubstrateData::Conductor(m)) =
+            (&self.material.film, &self.material.substrate)
+        else {
+            return;
+        };
+        let has = coherence.gt(F8::splat(0.0));
+        let (v, _) = ggx_eval_pdf_lanes(wo.z, wi.z, h.z, F8::splat(m.alpha));
+        let cos = cos_d.to_array();
+        let tint = Vec3s::from_fn(|l| {
+            if self.film_coherence[l] > 0.0 {
+                table.tint(self.film_nm[l], cos[l])
+            } else {
+                Vec3::ONE
+            }
+        });
+        let fr = m.fresnel.eval_mix_lanes(cos_d, F8::splat(0.0));
+        let vc = v * coherence;
+        for (ch, f) in f.iter_mut().enumerate() {
+            let term = fr[ch] * F8::load(tint.channel(ch)) * vc;
+            *f = has.select(*f + term, *f);
+        }
     }
 
     /// Whether interface `k`'s lobe is GGX (else Phong).
@@ -568,7 +613,14 @@ impl<'a> Points<'a> {
     #[inline(always)]
     fn eval(&self, wo: &Vec3s, wi: &Vec3s) -> Vec3s {
         let (valid, wo, wi) = unit_pairs(wo, wi);
-        let xo = self.exits_out(&wo);
+        let mut xo = self.exits_out(&wo);
+        // A fully coherent film needs none of the layers' factors (as in `LayeredBsdf::eval`).
+        for l in 0..LANES {
+            if self.film_coherence[l] >= 1.0 {
+                xo.0[l] = 1.0;
+                xo.1.set(l, Vec3::ONE);
+            }
+        }
         let no_selection = Selection {
             p: [[0.0; LANES]; MAX_LOBES + 1],
             total: [1.0; LANES],
@@ -719,32 +771,14 @@ impl LanesBsdf<'_> {
     #[inline]
     #[must_use]
     pub fn eval(&self, wo: &Vec3s, wi: &Vec3s) -> Vec3s {
-        let mut out = Vec3s::ZERO;
-        match &self.inner {
-            Inner::Lanes(p) => out = p.eval(wo, wi),
-            Inner::Scalar(b) => {
-                for (l, b) in b.iter().enumerate() {
-                    out.set(l, b.eval(wo.get(l), wi.get(l)));
-                }
-            }
-        }
-        out
+        self.points.eval(wo, wi)
     }
 
     /// The density of [`Self::sample`] per lane, as [`LayeredBsdf::pdf`].
     #[inline]
     #[must_use]
     pub fn pdf(&self, wo: &Vec3s, wi: &Vec3s) -> F32s {
-        let mut out = [0.0; LANES];
-        match &self.inner {
-            Inner::Lanes(p) => out = p.pdf(wo, wi),
-            Inner::Scalar(b) => {
-                for (l, o) in out.iter_mut().enumerate() {
-                    *o = b[l].pdf(wo.get(l), wi.get(l));
-                }
-            }
-        }
-        out
+        self.points.pdf(wo, wi)
     }
 
     /// Draws `wi` per lane, as [`LayeredBsdf::sample`]: `u_lobe` picks the lobe, `u[0]`,
@@ -752,29 +786,6 @@ impl LanesBsdf<'_> {
     #[inline]
     #[must_use]
     pub fn sample(&self, wo: &Vec3s, u_lobe: &F32s, u: &[F32s; 2]) -> LanesSample {
-        let b = match &self.inner {
-            Inner::Lanes(p) => return p.sample(wo, u_lobe, u),
-            Inner::Scalar(b) => b,
-        };
-        let mut out = LanesSample::default();
-        for l in 0..LANES {
-            let (wo, uv) = (wo.get(l), Vec2::new(u[0][l], u[1][l]));
-            let s = b[l].sample(wo, u_lobe[l], uv);
-            if let Some(s) = s {
-                out.valid[l] = true;
-                out.wi.set(l, s.wi);
-                out.f.set(l, s.f);
-                out.pdf[l] = s.pdf;
-                out.weight.set(l, s.weight);
-            }
-        }
-        out
-    }
-
-    /// Whether the batch runs the scalar path per lane (a material with a thin film).
-    #[inline]
-    #[must_use]
-    pub fn is_scalar_fallback(&self) -> bool {
-        matches!(self.inner, Inner::Scalar(_))
+        self.points.sample(wo, u_lobe, u)
     }
 }
