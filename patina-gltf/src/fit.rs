@@ -47,7 +47,7 @@
 //! microseconds per texel, and every texel's residual is that of the material it is given.
 
 use glam::Vec3;
-use patina_core::bsdf::{LayeredMaterial, MAX_LAYERS};
+use patina_core::bsdf::{LayeredMaterial, Vec3s, LANES, MAX_LAYERS};
 
 use crate::brdf::{microfacet, GltfMaterial, ROUGHNESS_MIN};
 
@@ -59,6 +59,9 @@ pub const F0_MAX: f32 = 0.25;
 #[derive(Clone, Debug)]
 pub struct Directions {
     pairs: Vec<(Vec3, Vec3)>,
+    /// The same pairs in batches of [`LANES`] for the lane-wise BSDF; lanes past the last
+    /// pair hold `(+z, +z)` (evaluated, not read).
+    batches: Vec<(Vec3s, Vec3s)>,
     /// Per view: the range of its hemisphere-quadrature pairs (weight `2π / count` each turns
     /// `Σ f cos θi` into the directional albedo).
     albedo_groups: Vec<core::ops::Range<usize>>,
@@ -113,8 +116,16 @@ impl Directions {
                 }
             }
         }
+        let batches = pairs
+            .chunks(LANES)
+            .map(|c| {
+                let pair = |l: usize| c.get(l).copied().unwrap_or((Vec3::Z, Vec3::Z));
+                (Vec3s::from_fn(|l| pair(l).0), Vec3s::from_fn(|l| pair(l).1))
+            })
+            .collect();
         Directions {
             pairs,
+            batches,
             albedo_groups,
         }
     }
@@ -135,13 +146,21 @@ impl Directions {
 
     /// The layered BSDF's reflected radiance `f cos θi` at every pair, for `thickness` (µm,
     /// bottom first).
+    ///
+    /// Eight pairs per call of the lane-wise BSDF, every lane at `thickness`: bit for bit
+    /// `model.at(thickness)` and one `eval` per pair.
     #[must_use]
     pub fn targets(&self, model: &LayeredMaterial<Vec3>, thickness: &[f32]) -> Vec<Vec3> {
-        let bsdf = model.at(thickness);
-        self.pairs
-            .iter()
-            .map(|&(wo, wi)| bsdf.eval(wo, wi) * wi.z)
-            .collect()
+        let bsdf = model.at_lanes(&core::array::from_fn(|i| {
+            [thickness.get(i).copied().unwrap_or(0.0); LANES]
+        }));
+        let mut out = Vec::with_capacity(self.pairs.len());
+        for (wo, wi) in &self.batches {
+            let f = bsdf.eval(wo, wi);
+            let len = (self.pairs.len() - out.len()).min(LANES);
+            out.extend((0..len).map(|l| f.get(l) * wi.z[l]));
+        }
+        out
     }
 }
 
@@ -625,6 +644,37 @@ pub(crate) mod tests {
     /// The closed form from per-roughness sums against the least-squares problem written out
     /// row by row with the BRDF's own `terms` (the pairs, then each view's albedo row), solved
     /// per channel in f64.
+    #[test]
+    fn lane_wise_targets_are_the_scalar_evaluations_bit_for_bit() {
+        let dirs = Directions::standard();
+        let plain = statue_model();
+        let film = plain
+            .clone()
+            .with_thin_film(materials::cuprite_film())
+            .unwrap();
+        for model in [&plain, &film] {
+            for d in [
+                [0.0, 0.0],
+                [0.03, 0.0],
+                [0.2, 0.5],
+                [0.4, 2.0],
+                [5.0, 60.0],
+                [f32::NAN, -1.0],
+            ] {
+                let bsdf = model.at(&d);
+                let scalar: Vec<Vec3> = dirs
+                    .pairs()
+                    .iter()
+                    .map(|&(wo, wi)| bsdf.eval(wo, wi) * wi.z)
+                    .collect();
+                let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
+                    v.iter().map(|x| x.to_array().map(f32::to_bits)).collect()
+                };
+                assert_eq!(bits(&dirs.targets(model, &d)), bits(&scalar), "{d:?}");
+            }
+        }
+    }
+
     #[test]
     fn per_roughness_sums_solve_the_row_by_row_problem() {
         let dirs = Directions::standard();
