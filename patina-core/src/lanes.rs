@@ -8,12 +8,13 @@
 //! scalar [`Km::optics`] and [`Optics::over`], so lane `l` has, bit for bit, the value those
 //! give for lane `l`'s inputs (tested in `tests/lanes.rs`).
 
+use core::ops::{Add, Sub};
 use glam::Vec3;
 
 use crate::km::{over_wide, Km, Optics, WideOptics};
 #[cfg(target_arch = "x86_64")]
 use crate::math::{has_avx2, Avx8};
-use crate::math::{Wide, F4};
+use crate::math::{Wide, F4, F8};
 
 /// Shading points per batch.
 pub const LANES: usize = 8;
@@ -96,6 +97,89 @@ impl Vec3s {
             0 => &mut self.x,
             1 => &mut self.y,
             _ => &mut self.z,
+        }
+    }
+}
+
+/// Eight 3-vectors as three `F8` (x, y, z), with glam's `Vec3` arithmetic lane by lane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Dir8 {
+    pub(crate) x: F8,
+    pub(crate) y: F8,
+    pub(crate) z: F8,
+}
+
+impl Add for Dir8 {
+    type Output = Dir8;
+    #[inline(always)]
+    fn add(self, o: Dir8) -> Dir8 {
+        Dir8 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+
+impl Sub for Dir8 {
+    type Output = Dir8;
+    #[inline(always)]
+    fn sub(self, o: Dir8) -> Dir8 {
+        Dir8 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+
+impl Dir8 {
+    /// The lanes of `v`.
+    #[inline(always)]
+    pub(crate) fn load(v: &Vec3s) -> Dir8 {
+        Dir8 {
+            x: F8::load(&v.x),
+            y: F8::load(&v.y),
+            z: F8::load(&v.z),
+        }
+    }
+
+    /// The lanes as a [`Vec3s`].
+    #[inline(always)]
+    pub(crate) fn to_vec3s(self) -> Vec3s {
+        Vec3s {
+            x: self.x.to_array(),
+            y: self.y.to_array(),
+            z: self.z.to_array(),
+        }
+    }
+
+    /// Every component times `k` (glam's `f32 * Vec3`, per lane).
+    #[inline(always)]
+    pub(crate) fn scale(self, k: F8) -> Dir8 {
+        Dir8 {
+            x: self.x * k,
+            y: self.y * k,
+            z: self.z * k,
+        }
+    }
+
+    /// glam's `Vec3::dot`, `(x x' + y y') + z z'`.
+    #[inline(always)]
+    pub(crate) fn dot(self, o: Dir8) -> F8 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    /// glam's `Vec3::normalize_or(Vec3::Z)`: `self * (1 / length)` where that factor is finite
+    /// and positive, `+z` elsewhere.
+    #[inline(always)]
+    pub(crate) fn normalize_or_z(self) -> Dir8 {
+        let rcp = F8::splat(1.0) / self.dot(self).sqrt();
+        let normal = rcp.gt(F8::splat(0.0)).and(rcp.lt(F8::splat(f32::INFINITY)));
+        Dir8 {
+            x: normal.select(self.x * rcp, F8::splat(0.0)),
+            y: normal.select(self.y * rcp, F8::splat(0.0)),
+            z: normal.select(self.z * rcp, F8::splat(1.0)),
         }
     }
 }

@@ -25,13 +25,13 @@
 //! Fresnel blend in every lane, zero where that lane does not have it; slots are visited in the
 //! scalar order (top interface first, down the stack, the metal last) and an inactive slot
 //! adds nothing, so sums and the lobe choice of `sample` come out exactly as in the scalar
-//! BSDF. The Kubelka-Munk layers and the optical presences of `at_lanes` run four lanes per
-//! SIMD register; the couplings run per lane through the very code of the scalar
+//! BSDF. The Kubelka-Munk layers and the optical presences of `at_lanes` run across the lanes
+//! (eight per register where the CPU has AVX2, chosen at run time, four elsewhere); the couplings run per lane through the very code of the scalar
 //! [`LayeredMaterial::at`] (module [`super::coupling`]), writing into the slots. `eval`,
 //! `pdf` and `sample` evaluate the half vector, the GGX lobes, the Fresnel terms and the sums
-//! across the eight lanes (two SSE registers per value on x86-64); what stays per lane is
-//! table lookups (the albedo and escape tables at each lane's cosine), Phong lobes (`powf`),
-//! the lobe choice of `sample` and its direction draw.
+//! across the eight lanes (two SSE registers per value on x86-64), and so do `sample`'s GGX
+//! and cosine draws; what stays per lane is table lookups (the albedo and escape tables at
+//! each lane's cosine), Phong lobes (`powf`) and the lobe choice of `sample`.
 //!
 //! A thin film on the metal ([`LayeredMaterial::with_thin_film`]) is a per-lane thickness and
 //! coherence: lanes without one have coherence 0 (so the layers keep all of `f`), and its term
@@ -46,8 +46,9 @@ use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
 use crate::km::Optics;
+use crate::lanes::Dir8;
 use crate::lanes::OpticsLanes;
-use crate::math::{exp_neg_wide, Dir8, Wide, F4, F8, M8};
+use crate::math::{exp_neg_wide, Wide, F4, F8, M8};
 #[cfg(target_arch = "x86_64")]
 use crate::math::{has_avx2, Avx8};
 use crate::optics::film_table::FilmTable;
@@ -463,7 +464,7 @@ impl<'a> Points<'a> {
         (p, total + vd)
     }
 
-    /// Value and/or density at every lane, as [`LayeredBsdf`]'s `evaluate` (no film), for
+    /// Value and/or density at every lane, as [`LayeredBsdf`]'s `evaluate`, for
     /// unit `wo`, `wi` in the upper hemisphere (lanes that are not are the caller's to mask).
     /// The arithmetic runs across the lanes; only the lobes of a Phong interface are evaluated
     /// lane by lane (`powf` has no lane form).
@@ -695,10 +696,19 @@ impl<'a> Points<'a> {
             };
         }
         // Both samplers across the lanes (each lane keeps the one it chose); Phong's `powf`
-        // has no lane form and was drawn above.
+        // has no lane form and was drawn above. A sampler no lane chose is skipped.
         let u8 = [F8::load(&u[0]), F8::load(&u[1])];
-        let ggx = ggx_sample_lanes(Dir8::load(&wo_unit), F8::load(&alpha), u8).to_vec3s();
-        let cosine = cosine_hemisphere_lanes(u8).to_vec3s();
+        let chose = |d: fn(&Draw) -> bool| draw.iter().zip(&valid).any(|(k, &v)| v && d(k));
+        let ggx = if chose(|d| matches!(d, Draw::Ggx)) {
+            ggx_sample_lanes(Dir8::load(&wo_unit), F8::load(&alpha), u8).to_vec3s()
+        } else {
+            Vec3s::ZERO
+        };
+        let cosine = if chose(|d| matches!(d, Draw::Cosine)) {
+            cosine_hemisphere_lanes(u8).to_vec3s()
+        } else {
+            Vec3s::ZERO
+        };
         for l in 0..LANES {
             if !valid[l] {
                 continue;

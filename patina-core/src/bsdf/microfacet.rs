@@ -18,7 +18,8 @@ use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
 use super::sampling::{sincos_turn, sincos_turn_lanes};
-use crate::math::{Dir8, F8};
+use crate::lanes::Dir8;
+use crate::math::F8;
 
 /// The smallest GGX roughness used; smaller values (including 0) are raised to it.
 pub const ALPHA_MIN: f32 = 1e-3;

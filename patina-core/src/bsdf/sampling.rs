@@ -8,7 +8,8 @@
 use core::f32::consts::FRAC_1_PI;
 use glam::{Vec2, Vec3};
 
-use crate::math::{Dir8, F8};
+use crate::lanes::Dir8;
+use crate::math::F8;
 
 /// The mirror image of `w` about the normal: `(-x, -y, z)`.
 #[inline]
