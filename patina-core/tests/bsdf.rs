@@ -10,8 +10,8 @@
 
 use glam::{Vec2, Vec3};
 use patina_core::bsdf::{
-    fresnel, Fresnel, Interface, Layer, LayeredBsdf, LayeredMaterial, Lobe, SpecularCoupling,
-    Substrate,
+    fresnel, microfacet, Fresnel, Interface, Layer, LayeredBsdf, LayeredMaterial, Lobe,
+    SpecularCoupling, Substrate,
 };
 use patina_core::km::{Km, Optics};
 use patina_core::materials::{copper_under, Mineral};
@@ -882,6 +882,19 @@ fn zero_thickness_is_exactly_the_substrate() {
                 "{got} vs {want}"
             );
         }
+        // The density is the visible-normal one, G1(wo) D(h) / (4 cos θo) (Heitz 2018), and,
+        // one lobe being drawn for certain, exactly that lobe's (no selection weight p in
+        // `p pdf / p` to round).
+        let want = d / (1.0 + lambda(o[2])) / (4.0 * o[2]);
+        let pdf = m.pdf(wo, wi);
+        assert!((pdf as f64 - want).abs() < 1e-5 * want, "{pdf} vs {want}");
+    }
+    for i in 0..2000u64 {
+        let wo = dir(89.0 * u01(9, 4 * i), 360.0 * u01(9, 4 * i + 1));
+        let wi = dir(89.0 * u01(9, 4 * i + 2), 360.0 * u01(9, 4 * i + 3));
+        let lobe = microfacet::ggx_eval_pdf(wo, wi, (wo + wi).normalize(), copper.alpha).1;
+        let pdf = m.pdf(wo, wi);
+        assert_eq!(pdf.to_bits(), lobe.to_bits(), "{pdf} vs the lobe's {lobe}");
     }
 }
 

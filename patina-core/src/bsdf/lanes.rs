@@ -59,7 +59,7 @@ use super::coupling::dh96::Classical;
 use super::coupling::physical::Physical;
 #[cfg(doc)]
 use super::layered::LayeredBsdf;
-use super::layered::{unit, ActiveLobe, AlbedoRef, Escape, Fill};
+use super::layered::{certain, unit, ActiveLobe, AlbedoRef, Escape, Fill};
 use super::lobes::{LobeFresnel, Shape};
 use super::material::{LayeredMaterial, SubstrateData};
 use super::microfacet::{ggx_eval_pdf_lanes, ggx_sample_lanes};
@@ -446,8 +446,20 @@ impl<'a> Points<'a> {
     /// Lobe-selection weights at lane `l` by slot (diffuse last), and their sum.
     #[inline(always)]
     fn selection(&self, l: usize, wo: Vec3, (xo, yo): (f32, Vec3)) -> ([f32; MAX_LOBES + 1], f32) {
-        let loc = locate(wo.z);
         let mut p = [0.0f32; MAX_LOBES + 1];
+        let vd = Spectrum::mul(yo, self.diffuse_albedo.get(l)).mean();
+        // The scalar BSDF's one-lobe case: the lane's only slot with a weight.
+        let mut active = self
+            .used_slots()
+            .filter(|&k| self.slots[k].weight_mean[l] > 0.0);
+        if let (Some(k), None) = (active.next(), active.next()) {
+            let s = &self.slots[k];
+            if certain(vd, s.weight_mean[l], s.coupled[l], xo) {
+                p[k] = 1.0;
+                return (p, 1.0);
+            }
+        }
+        let loc = locate(wo.z);
         let mut total = 0.0;
         for k in self.used_slots() {
             let s = &self.slots[k];
@@ -459,7 +471,6 @@ impl<'a> Points<'a> {
                 total += v;
             }
         }
-        let vd = Spectrum::mul(yo, self.diffuse_albedo.get(l)).mean();
         p[MAX_LOBES] = vd;
         (p, total + vd)
     }

@@ -355,10 +355,17 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
 
     /// Lobe-selection probabilities at `wo` (specular lobes, then diffuse), unnormalised, and
     /// their sum.
-    #[inline]
+    #[inline(always)]
     pub(super) fn selection(&self, wo: Vec3, (xo, yo): (f32, S)) -> ([f32; MAX_LOBES + 1], f32) {
-        let loc = locate(wo.z);
         let mut p = [0.0f32; MAX_LOBES + 1];
+        let vd = yo.mul(self.diffuse_albedo).mean();
+        if let [l] = self.lobes() {
+            if certain(vd, l.weight_mean, l.coupled, xo) {
+                p[0] = 1.0;
+                return (p, 1.0);
+            }
+        }
+        let loc = locate(wo.z);
         let mut total = 0.0;
         for (k, l) in self.lobes().iter().enumerate() {
             let e = l.albedo.at(loc);
@@ -367,7 +374,6 @@ impl<'a, S: Spectrum> LayeredBsdf<'a, S> {
             p[k] = v;
             total += v;
         }
-        let vd = yo.mul(self.diffuse_albedo).mean();
         p[MAX_LOBES] = vd;
         (p, total + vd)
     }
@@ -563,6 +569,15 @@ fn from_rgb<S: Spectrum>(v: Vec3) -> S {
 #[inline(always)]
 pub(super) fn valid(w: Vec3) -> bool {
     w.z > 0.0 && w.is_finite()
+}
+
+/// Whether the only lobe (selection weight `weight_mean` times its albedo, times `xo` where
+/// `coupled`) is drawn for certain: there is no diffuse weight `vd` to draw instead, and the
+/// lobe's own weight is positive. Then [`LayeredBsdf::sample`] needs no albedo lookup to choose,
+/// and the density is the lobe's exactly (`p pdf / p` would round); a bare metal is the case.
+#[inline(always)]
+pub(super) fn certain(vd: f32, weight_mean: f32, coupled: bool, xo: f32) -> bool {
+    vd == 0.0 && weight_mean > 0.0 && (!coupled || xo > 0.0)
 }
 
 /// `w` normalised, if it is strictly above the horizon and finite. Unit vectors (the common

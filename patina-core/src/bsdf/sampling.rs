@@ -52,19 +52,17 @@ pub fn sincos_turn(u: f32) -> (f32, f32) {
     let s = t * (S1 + x * (S3 + x * (S5 + x * (S7 + x * S9))));
     let c = 1.0 + x * (C2 + x * (C4 + x * (C6 + x * (C8 + x * C10))));
     // The quarter turn swaps and negates, without a branch on it (random `u` would make one
-    // unpredictable): odd quarters swap sine and cosine, and the signs follow.
-    let swap = (m == 1.0) | (m == -1.0);
-    let sin_sign = if (m == 2.0) | (m == -2.0) | (m == -1.0) {
-        -1.0
-    } else {
-        1.0
-    };
-    let cos_sign = if (m == 1.0) | (m == 2.0) | (m == -2.0) {
-        -1.0
-    } else {
-        1.0
-    };
-    let (a, b) = if swap { (c, s) } else { (s, c) };
+    // unpredictable, and `if` between floats compiles to jumps): `k` is the quarter 0..4 (`m`
+    // is an integer in -2..=2), odd quarters swap sine and cosine, quarters 2 and 3 negate the
+    // sine, 1 and 2 the cosine.
+    let k = (m as i32) & 3;
+    let swap = 0u32.wrapping_sub((k & 1) as u32);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let a = f32::from_bits((sb & !swap) | (cb & swap));
+    let b = f32::from_bits((cb & !swap) | (sb & swap));
+    // -1 where bit 0 of `negative` is set, else 1.
+    let sign = |negative: i32| f32::from_bits(1.0f32.to_bits() | ((negative & 1) as u32) << 31);
+    let (sin_sign, cos_sign) = (sign(k >> 1), sign(k ^ (k >> 1)));
     (a * sin_sign, b * cos_sign)
 }
 
