@@ -27,6 +27,14 @@
 //! own: bilinear interpolation spreads every texel over the neighbouring cells, and the density
 //! must not vanish where the radiance does not (an isolated bright texel would otherwise be lit
 //! half by BSDF sampling alone and be very noisy).
+//!
+//! Each cumulative table carries a guide (the index-table method of Chen & Asau, 1974): for
+//! each of as many equal buckets of its range as it has cells, how many entries lie at or below
+//! the bucket's start. A draw then searches only the few entries between its bucket's bounds,
+//! not the whole table: the same cell, but one or two memory accesses instead of a binary
+//! search's eleven dependent ones, each a likely cache miss in a 1024x512 map's 4 MiB of
+//! tables (that search was a fifth of `copper_statue`'s run time). The guides cost 4 bytes
+//! per cell.
 
 use std::path::{Path, PathBuf};
 
@@ -53,6 +61,10 @@ pub struct EnvironmentMap {
     marginal: Vec<f64>,
     /// Per row, cumulative cell weights (length `width + 1` each, row after row).
     conditional: Vec<f64>,
+    /// The guide of `marginal` (see [`push_guide`]; length `height + 2`).
+    marginal_guide: Vec<u32>,
+    /// The guides of the rows of `conditional` (length `width + 2` each, row after row).
+    conditional_guide: Vec<u32>,
     /// Mean luminance over the sphere (solid-angle weighted), of the interpolated texels' cells.
     mean_luminance: f32,
     source: Option<PathBuf>,
@@ -166,6 +178,12 @@ impl EnvironmentMap {
             }
             marginal.push(marginal[i] + acc);
         }
+        let mut marginal_guide = Vec::with_capacity(height + 2);
+        push_guide(&marginal, &mut marginal_guide);
+        let mut conditional_guide = Vec::with_capacity(height * (width + 2));
+        for row in conditional.chunks_exact(width + 1) {
+            push_guide(row, &mut conditional_guide);
+        }
         Ok(EnvironmentMap {
             width,
             height,
@@ -177,6 +195,8 @@ impl EnvironmentMap {
             weights,
             marginal,
             conditional,
+            marginal_guide,
+            conditional_guide,
             // Each cell spans 2π / width in φ; the sphere is 4π.
             mean_luminance: (lum_solid_angle * (2.0 * std::f64::consts::PI / width as f64)
                 / (4.0 * std::f64::consts::PI)) as f32,
@@ -290,7 +310,12 @@ impl EnvironmentMap {
     #[inline]
     #[must_use]
     pub fn eval(&self, d: Vec3) -> Vec3 {
-        let (u, v) = Self::direction_to_uv(self.to_local * d);
+        self.lookup(Self::direction_to_uv(self.to_local * d))
+    }
+
+    /// The radiance at map coordinates `(u, v)` (bilinear between texel centres).
+    #[inline]
+    fn lookup(&self, (u, v): (f32, f32)) -> Vec3 {
         let x = u * self.width as f32 - 0.5;
         let y = (v * self.height as f32 - 0.5).clamp(0.0, (self.height - 1) as f32);
         let (x0, y0) = (x.floor(), y.floor());
@@ -332,7 +357,13 @@ impl EnvironmentMap {
         if sin_theta <= 0.0 {
             return 0.0;
         }
-        let (u, v) = Self::direction_to_uv(local);
+        self.density(Self::direction_to_uv(local), sin_theta, total)
+    }
+
+    /// [`EnvironmentMap::pdf`] of the direction at map coordinates `(u, v)`, `sin θ` there
+    /// (`> 0`) and the total weight (`> 0`).
+    #[inline]
+    fn density(&self, (u, v): (f32, f32), sin_theta: f32, total: f64) -> f32 {
         let j = ((u * self.width as f32) as usize).min(self.width - 1);
         let i = ((v * self.height as f32) as usize).min(self.height - 1);
         let p_uv = self.weights[i * self.width + j] / total * (self.width * self.height) as f64;
@@ -346,29 +377,86 @@ impl EnvironmentMap {
         if total <= 0.0 {
             return None;
         }
-        let (i, dv) = pick(&self.marginal, f64::from(u[0]) * total)?;
+        let (i, dv) = pick(
+            &self.marginal,
+            &self.marginal_guide,
+            f64::from(u[0]) * total,
+        )?;
         let row = &self.conditional[i * (self.width + 1)..(i + 1) * (self.width + 1)];
-        let (j, du) = pick(row, f64::from(u[1]) * row[self.width])?;
+        let guide = &self.conditional_guide[i * (self.width + 2)..(i + 1) * (self.width + 2)];
+        let (j, du) = pick(row, guide, f64::from(u[1]) * row[self.width])?;
         let uu = ((j as f64 + du) / self.width as f64) as f32;
         let vv = ((i as f64 + dv) / self.height as f64) as f32;
         let direction = (self.to_world * Self::uv_to_direction(uu, vv)).normalize();
-        let pdf = self.pdf(direction);
+        // `pdf` and `eval` of `direction` with one (u, v) between them: the same bits as
+        // calling both, one `atan2` and one `acos` fewer.
+        let local = self.to_local * direction;
+        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
+        if sin_theta <= 0.0 {
+            return None;
+        }
+        let uv = Self::direction_to_uv(local);
+        let pdf = self.density(uv, sin_theta, total);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
         Some(EnvironmentSample {
             direction,
-            radiance: self.eval(direction),
+            radiance: self.lookup(uv),
             pdf,
         })
     }
 }
 
-/// The cell of cumulative weights `cdf` (starting at 0) that contains `x`, and where in it
-/// (`[0, 1)`); `None` if that cell is empty.
-fn pick(cdf: &[f64], x: f64) -> Option<(usize, f64)> {
+/// Appends the guide of the cumulative table `cdf` (non-decreasing from 0, at least one cell)
+/// to `out`: with `n` cells and `step = cdf[n] / n`, entry `b` for `b` in `0..=n` counts the
+/// entries `<= b * step`, and a last entry, `cdf.len()`, closes the open bucket above
+/// `n * step`. A draw `x` in bucket `b` (`b * step <= x < (b + 1) * step`) has between entry
+/// `b` and entry `b + 1` entries `<= x`.
+fn push_guide(cdf: &[f64], out: &mut Vec<u32>) {
+    let buckets = cdf.len() - 1;
+    let step = cdf[buckets] / buckets as f64;
+    let mut count = 0;
+    for b in 0..=buckets {
+        let start = b as f64 * step;
+        while count < cdf.len() && cdf[count] <= start {
+            count += 1;
+        }
+        out.push(count as u32);
+    }
+    out.push(cdf.len() as u32);
+}
+
+/// How many entries of the cumulative table `cdf` are `<= x`, that is
+/// `cdf.partition_point(|&c| c <= x)`, searched only between the bounds that `guide` (from
+/// [`push_guide`]) gives for the bucket of `x`.
+#[inline]
+fn count_at_or_below(cdf: &[f64], guide: &[u32], x: f64) -> usize {
+    let buckets = guide.len() - 2;
+    let step = cdf[cdf.len() - 1] / buckets as f64;
+    if !(step > 0.0 && x >= 0.0) {
+        // An empty table (or a draw outside it): the guide has nothing to narrow.
+        return cdf.partition_point(|&c| c <= x);
+    }
+    let mut b = ((x / step) as usize).min(buckets);
+    // `x / step` may round across a bucket boundary: step to the bucket that holds `x` by the
+    // guide's own bounds, `b * step`.
+    while b > 0 && x < b as f64 * step {
+        b -= 1;
+    }
+    while b < buckets && x >= (b + 1) as f64 * step {
+        b += 1;
+    }
+    let (lo, hi) = (guide[b] as usize, guide[b + 1] as usize);
+    lo + cdf[lo..hi].partition_point(|&c| c <= x)
+}
+
+/// The cell of cumulative weights `cdf` (starting at 0, with its `guide`) that contains `x`,
+/// and where in it (`[0, 1)`); `None` if that cell is empty.
+#[inline]
+fn pick(cdf: &[f64], guide: &[u32], x: f64) -> Option<(usize, f64)> {
     let cells = cdf.len() - 1;
-    let k = cdf.partition_point(|&c| c <= x).clamp(1, cells) - 1;
+    let k = count_at_or_below(cdf, guide, x).clamp(1, cells) - 1;
     let width = cdf[k + 1] - cdf[k];
     if width <= 0.0 {
         return None;
@@ -385,6 +473,68 @@ mod tests {
         let mut t = vec![Vec3::ZERO; width * height];
         t[at.1 * width + at.0] = value;
         t
+    }
+
+    /// The guided search finds exactly the cell the plain binary search finds (so samples are
+    /// the same bits as without the guide), on tables with empty cells, flat runs, one cell
+    /// holding nearly everything, an all-empty table, and draws on the buckets' very bounds.
+    #[test]
+    fn guided_search_is_the_binary_search() {
+        let mut rng = SampleRng::new(11, 0, 0);
+        let mut tables: Vec<Vec<f64>> = Vec::new();
+        for n in [1usize, 2, 3, 7, 64, 1025] {
+            for kind in 0..4 {
+                let weights: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let r = f64::from(rng.next_f32());
+                        match kind {
+                            0 => r,
+                            1 if r < 0.6 => 0.0,
+                            2 if i == n / 3 => 1e9,
+                            3 => 0.0,
+                            _ => r * 1e-3,
+                        }
+                    })
+                    .collect();
+                let mut cdf = vec![0.0];
+                for w in weights {
+                    cdf.push(cdf[cdf.len() - 1] + w);
+                }
+                tables.push(cdf);
+            }
+        }
+        for cdf in &tables {
+            let mut guide = Vec::new();
+            push_guide(cdf, &mut guide);
+            assert_eq!(guide.len(), cdf.len() + 1);
+            let total = cdf[cdf.len() - 1];
+            let n = cdf.len() - 1;
+            let mut draws: Vec<f64> = (0..2000)
+                .map(|_| f64::from(rng.next_f32()) * total)
+                .collect();
+            // The neighbouring doubles of a non-negative `x` (0 has none below).
+            let ulps = |x: f64| {
+                let down = if x > 0.0 {
+                    f64::from_bits(x.to_bits() - 1)
+                } else {
+                    x
+                };
+                [down, x, f64::from_bits(x.to_bits() + 1)]
+            };
+            for b in 0..=n {
+                draws.extend(ulps(b as f64 * (total / n as f64)));
+            }
+            draws.extend(cdf.iter().copied());
+            draws.extend(ulps(total));
+            draws.extend([-1.0, f64::NAN]);
+            for x in draws {
+                assert_eq!(
+                    count_at_or_below(cdf, &guide, x),
+                    cdf.partition_point(|&c| c <= x),
+                    "x = {x} in a table of {n} cells, total {total}"
+                );
+            }
+        }
     }
 
     #[test]
