@@ -370,6 +370,23 @@ impl EnvironmentMap {
         (p_uv / (2.0 * std::f64::consts::PI * std::f64::consts::PI * f64::from(sin_theta))) as f32
     }
 
+    /// [`EnvironmentMap::eval`] and [`EnvironmentMap::pdf`] of the unit world direction `d`,
+    /// the same values as the two calls, with one `(u, v)` between them.
+    #[inline]
+    #[must_use]
+    pub fn radiance_and_pdf(&self, d: Vec3) -> (Vec3, f32) {
+        let local = self.to_local * d;
+        let uv = Self::direction_to_uv(local);
+        let total = self.total();
+        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
+        let pdf = if total <= 0.0 || sin_theta <= 0.0 {
+            0.0
+        } else {
+            self.density(uv, sin_theta, total)
+        };
+        (self.lookup(uv), pdf)
+    }
+
     /// Draws a direction for `u` in `[0, 1)²`; `None` for a black map or a degenerate draw.
     #[must_use]
     pub fn sample(&self, u: [f32; 2]) -> Option<EnvironmentSample> {
@@ -655,6 +672,36 @@ mod tests {
         let black = EnvironmentMap::from_texels(4, 2, vec![Vec3::ZERO; 8], 1.0, 0.0).unwrap();
         assert!(black.sample([0.5, 0.5]).is_none());
         assert_eq!(black.pdf(Vec3::Y), 0.0);
+    }
+
+    /// The shared-`(u, v)` forms give what the separate calls give, bit for bit: the poles, a
+    /// turned map and a black one included.
+    #[test]
+    fn radiance_and_pdf_is_eval_and_pdf() {
+        let black = EnvironmentMap::from_texels(4, 2, vec![Vec3::ZERO; 8], 1.0, 0.0).unwrap();
+        let mut rng = SampleRng::new(5, 0, 0);
+        for map in [test_map(), black] {
+            let mut dirs = vec![Vec3::Y, -Vec3::Y, Vec3::X, -Vec3::Z];
+            for _ in 0..5000 {
+                let [a, b] = rng.next_2d();
+                dirs.push(EnvironmentMap::uv_to_direction(a, b));
+            }
+            for d in dirs {
+                let (radiance, pdf) = map.radiance_and_pdf(d);
+                assert_eq!(
+                    radiance.to_array().map(f32::to_bits),
+                    map.eval(d).to_array().map(f32::to_bits),
+                    "{d}"
+                );
+                assert_eq!(pdf.to_bits(), map.pdf(d).to_bits(), "{d}");
+            }
+            for _ in 0..5000 {
+                if let Some(s) = map.sample(rng.next_2d()) {
+                    assert_eq!(s.pdf.to_bits(), map.pdf(s.direction).to_bits());
+                    assert_eq!(s.radiance, map.eval(s.direction));
+                }
+            }
+        }
     }
 
     #[test]

@@ -241,16 +241,17 @@ pub fn radiance_with(
             });
             l += beta * sky * w;
             for (env, &weight) in lights.environments.iter().zip(&lights.environment_weights) {
+                let (radiance, env_pdf) = env.radiance_and_pdf(d);
                 let w = previous.map_or(1.0, |(n, pdf, total)| {
                     // Next-event estimation draws only directions above the shading surface.
                     let light_pdf = if n.dot(d) > 0.0 {
-                        env.pdf(d) * lights.select(weight, total)
+                        env_pdf * lights.select(weight, total)
                     } else {
                         0.0
                     };
                     power_heuristic(pdf, light_pdf)
                 });
-                l += beta * env.eval(d) * w;
+                l += beta * radiance * w;
             }
             break;
         };
