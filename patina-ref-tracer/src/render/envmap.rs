@@ -55,12 +55,11 @@ pub struct EnvironmentMap {
     rotate_y_degrees: f32,
     to_world: Mat3,
     to_local: Mat3,
-    /// Unnormalised cell weights, row-major.
-    weights: Vec<f64>,
     /// Cumulative row weights: `marginal[i]` is the weight of rows `< i` (length `height + 1`).
     marginal: Vec<f64>,
-    /// Per row, cumulative cell weights (length `width + 1` each, row after row).
-    conditional: Vec<f64>,
+    /// Per row, cumulative cell weights with each cell's own weight beside (length
+    /// `width + 1` each, row after row; see [`RowEntry`]).
+    conditional: Vec<RowEntry>,
     /// The guide of `marginal` (see [`push_guide`]; length `height + 2`).
     marginal_guide: Vec<u32>,
     /// The guides of the rows of `conditional` (length `width + 2` each, row after row).
@@ -149,7 +148,6 @@ impl EnvironmentMap {
         let to_world = Mat3::from_rotation_y(rotate_y_degrees.to_radians());
 
         let lum: Vec<f64> = texels.iter().map(|&t| luminance(t)).collect();
-        let mut weights = vec![0.0f64; width * height];
         let mut marginal = Vec::with_capacity(height + 1);
         let mut conditional = Vec::with_capacity(height * (width + 1));
         marginal.push(0.0);
@@ -160,7 +158,7 @@ impl EnvironmentMap {
             let theta1 = std::f64::consts::PI * (i + 1) as f64 / height as f64;
             let row_solid_angle = theta0.cos() - theta1.cos();
             let mut acc = 0.0;
-            conditional.push(0.0);
+            let row_start = conditional.len();
             for j in 0..width {
                 let mut peak = 0.0f64;
                 for di in [-1isize, 0, 1] {
@@ -172,10 +170,17 @@ impl EnvironmentMap {
                 }
                 let w = peak * row_solid_angle;
                 lum_solid_angle += lum[i * width + j] * row_solid_angle;
-                weights[i * width + j] = w;
+                conditional.push(RowEntry {
+                    below: acc,
+                    weight: w,
+                });
                 acc += w;
-                conditional.push(acc);
             }
+            conditional.push(RowEntry {
+                below: acc,
+                weight: 0.0,
+            });
+            debug_assert_eq!(conditional.len() - row_start, width + 1);
             marginal.push(marginal[i] + acc);
         }
         let mut marginal_guide = Vec::with_capacity(height + 2);
@@ -192,7 +197,6 @@ impl EnvironmentMap {
             rotate_y_degrees,
             to_world,
             to_local: to_world.transpose(),
-            weights,
             marginal,
             conditional,
             marginal_guide,
@@ -366,7 +370,8 @@ impl EnvironmentMap {
     fn density(&self, (u, v): (f32, f32), sin_theta: f32, total: f64) -> f32 {
         let j = ((u * self.width as f32) as usize).min(self.width - 1);
         let i = ((v * self.height as f32) as usize).min(self.height - 1);
-        let p_uv = self.weights[i * self.width + j] / total * (self.width * self.height) as f64;
+        let weight = self.conditional[i * (self.width + 1) + j].weight;
+        let p_uv = weight / total * (self.width * self.height) as f64;
         (p_uv / (2.0 * std::f64::consts::PI * std::f64::consts::PI * f64::from(sin_theta))) as f32
     }
 
@@ -401,7 +406,7 @@ impl EnvironmentMap {
         )?;
         let row = &self.conditional[i * (self.width + 1)..(i + 1) * (self.width + 1)];
         let guide = &self.conditional_guide[i * (self.width + 2)..(i + 1) * (self.width + 2)];
-        let (j, du) = pick(row, guide, f64::from(u[1]) * row[self.width])?;
+        let (j, du) = pick(row, guide, f64::from(u[1]) * row[self.width].below)?;
         let uu = ((j as f64 + du) / self.width as f64) as f32;
         let vv = ((i as f64 + dv) / self.height as f64) as f32;
         let direction = (self.to_world * Self::uv_to_direction(uu, vv)).normalize();
@@ -425,18 +430,49 @@ impl EnvironmentMap {
     }
 }
 
+/// An entry of a cumulative table: the weight of the cells before it.
+trait Cumulative {
+    /// The weight of the cells before this entry.
+    fn below(&self) -> f64;
+}
+
+impl Cumulative for f64 {
+    #[inline(always)]
+    fn below(&self) -> f64 {
+        *self
+    }
+}
+
+/// An entry of a row's cumulative table with the weight of cell `j` beside entry `j`, so that
+/// a draw's density, read right after its search, finds the weight in the cache line the
+/// search has just read (a separate weight table cost one more cache miss per draw).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RowEntry {
+    /// The weight of the row's cells before this one.
+    below: f64,
+    /// This cell's weight (0 for the entry after the row's last cell).
+    weight: f64,
+}
+
+impl Cumulative for RowEntry {
+    #[inline(always)]
+    fn below(&self) -> f64 {
+        self.below
+    }
+}
+
 /// Appends the guide of the cumulative table `cdf` (non-decreasing from 0, at least one cell)
 /// to `out`: with `n` cells and `step = cdf[n] / n`, entry `b` for `b` in `0..=n` counts the
 /// entries `<= b * step`, and a last entry, `cdf.len()`, closes the open bucket above
 /// `n * step`. A draw `x` in bucket `b` (`b * step <= x < (b + 1) * step`) has between entry
 /// `b` and entry `b + 1` entries `<= x`.
-fn push_guide(cdf: &[f64], out: &mut Vec<u32>) {
+fn push_guide<T: Cumulative>(cdf: &[T], out: &mut Vec<u32>) {
     let buckets = cdf.len() - 1;
-    let step = cdf[buckets] / buckets as f64;
+    let step = cdf[buckets].below() / buckets as f64;
     let mut count = 0;
     for b in 0..=buckets {
         let start = b as f64 * step;
-        while count < cdf.len() && cdf[count] <= start {
+        while count < cdf.len() && cdf[count].below() <= start {
             count += 1;
         }
         out.push(count as u32);
@@ -448,12 +484,12 @@ fn push_guide(cdf: &[f64], out: &mut Vec<u32>) {
 /// `cdf.partition_point(|&c| c <= x)`, searched only between the bounds that `guide` (from
 /// [`push_guide`]) gives for the bucket of `x`.
 #[inline]
-fn count_at_or_below(cdf: &[f64], guide: &[u32], x: f64) -> usize {
+fn count_at_or_below<T: Cumulative>(cdf: &[T], guide: &[u32], x: f64) -> usize {
     let buckets = guide.len() - 2;
-    let step = cdf[cdf.len() - 1] / buckets as f64;
+    let step = cdf[cdf.len() - 1].below() / buckets as f64;
     if !(step > 0.0 && x >= 0.0) {
         // An empty table (or a draw outside it): the guide has nothing to narrow.
-        return cdf.partition_point(|&c| c <= x);
+        return cdf.partition_point(|c| c.below() <= x);
     }
     let mut b = ((x / step) as usize).min(buckets);
     // `x / step` may round across a bucket boundary: step to the bucket that holds `x` by the
@@ -465,20 +501,21 @@ fn count_at_or_below(cdf: &[f64], guide: &[u32], x: f64) -> usize {
         b += 1;
     }
     let (lo, hi) = (guide[b] as usize, guide[b + 1] as usize);
-    lo + cdf[lo..hi].partition_point(|&c| c <= x)
+    lo + cdf[lo..hi].partition_point(|c| c.below() <= x)
 }
 
 /// The cell of cumulative weights `cdf` (starting at 0, with its `guide`) that contains `x`,
 /// and where in it (`[0, 1)`); `None` if that cell is empty.
 #[inline]
-fn pick(cdf: &[f64], guide: &[u32], x: f64) -> Option<(usize, f64)> {
+fn pick<T: Cumulative>(cdf: &[T], guide: &[u32], x: f64) -> Option<(usize, f64)> {
     let cells = cdf.len() - 1;
     let k = count_at_or_below(cdf, guide, x).clamp(1, cells) - 1;
-    let width = cdf[k + 1] - cdf[k];
+    let (start, end) = (cdf[k].below(), cdf[k + 1].below());
+    let width = end - start;
     if width <= 0.0 {
         return None;
     }
-    Some((k, ((x - cdf[k]) / width).clamp(0.0, 1.0 - f64::EPSILON)))
+    Some((k, ((x - start) / width).clamp(0.0, 1.0 - f64::EPSILON)))
 }
 
 #[cfg(test)]
