@@ -16,13 +16,20 @@
 //!
 //! `statue_copper_512_16spp_depth3` times the plain copper at the benchmark's size with each
 //! [`LightSampling`]: the render stage of the Mitsuba 3 comparison.
+//!
+//! `environment_sample` and `environment_radiance_and_pdf` time one draw from the city HDRI
+//! (1024x512, `assets/hdri/city.exr`, the map of `copper_statue`) and one lookup of an escaped
+//! ray's radiance and density, with the random numbers and directions of each call read from a
+//! stream of 4096, as a render asks for them: at this size the map's tables do not fit in
+//! cache, and these calls are bound by memory reads.
 
 use std::path::Path;
 
 use divan::Bencher;
 use glam::Vec3;
 use patina_ref_tracer::bake::no_progress;
-use patina_ref_tracer::render::{LightSampling, RenderSettings, SurfaceMaterial};
+use patina_ref_tracer::render::{EnvironmentMap, LightSampling, RenderSettings, SurfaceMaterial};
+use patina_ref_tracer::rng::SampleRng;
 use patina_ref_tracer::scene::{ConductorIor, ConductorMaterial, Material, Scene};
 
 fn main() {
@@ -164,5 +171,39 @@ fn statue_copper_512_16spp_depth3(b: Bencher, sampling: LightSampling) {
             .expect("render");
         eprintln!("{:.1} Mrays/s", stats.mrays_per_second());
         film
+    });
+}
+
+/// The city HDRI of `copper_statue`, and 4096 uniform pairs in `[0, 1)²`.
+fn city_and_draws() -> (EnvironmentMap, Vec<[f32; 2]>) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/hdri/city.exr");
+    let map = EnvironmentMap::load_exr(&path, 1.0, 0.0).expect("city.exr");
+    let mut rng = SampleRng::new(3, 0, 0);
+    (map, (0..4096).map(|_| rng.next_2d()).collect())
+}
+
+/// One importance-sampled direction from the city HDRI per call.
+#[divan::bench(sample_size = 4096, sample_count = 100)]
+fn environment_sample(b: Bencher) {
+    let (map, draws) = city_and_draws();
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & 4095;
+        map.sample(divan::black_box(&draws)[i])
+    });
+}
+
+/// The radiance and density of the city HDRI in one direction per call (an escaped ray).
+#[divan::bench(sample_size = 4096, sample_count = 100)]
+fn environment_radiance_and_pdf(b: Bencher) {
+    let (map, draws) = city_and_draws();
+    let dirs: Vec<Vec3> = draws
+        .iter()
+        .map(|&[u, v]| EnvironmentMap::uv_to_direction(u, v))
+        .collect();
+    let mut i = 0usize;
+    b.bench_local(|| {
+        i = (i + 1) & 4095;
+        map.radiance_and_pdf(divan::black_box(&dirs)[i])
     });
 }

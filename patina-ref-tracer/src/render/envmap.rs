@@ -29,12 +29,12 @@
 //! half by BSDF sampling alone and be very noisy).
 //!
 //! Each cumulative table carries a guide (the index-table method of Chen & Asau, 1974): for
-//! each of as many equal buckets of its range as it has cells, how many entries lie at or below
-//! the bucket's start. A draw then searches only the few entries between its bucket's bounds,
-//! not the whole table: the same cell, but one or two memory accesses instead of a binary
-//! search's eleven dependent ones, each a likely cache miss in a 1024x512 map's 4 MiB of
-//! tables (that search was a fifth of `copper_statue`'s run time). The guides cost 4 bytes
-//! per cell.
+//! each of [`CELLS_PER_BUCKET`]-times fewer equal buckets of its range than it has cells, how
+//! many entries lie at or below the bucket's start. A draw then searches only the few entries
+//! between its bucket's bounds, not the whole table: the same cell, found with a guide small
+//! enough to stay in cache (1 byte per cell) and one or two cache lines of the table, instead
+//! of a binary search's eleven dependent reads, each a likely cache miss in a 1024x512 map's
+//! 8 MiB of tables (that search was a fifth of `copper_statue`'s run time).
 
 use std::path::{Path, PathBuf};
 
@@ -60,10 +60,11 @@ pub struct EnvironmentMap {
     /// Per row, cumulative cell weights with each cell's own weight beside (length
     /// `width + 1` each, row after row; see [`RowEntry`]).
     conditional: Vec<RowEntry>,
-    /// The guide of `marginal` (see [`push_guide`]; length `height + 2`).
+    /// The guide of `marginal` (see [`push_guide`]).
     marginal_guide: Vec<u32>,
-    /// The guides of the rows of `conditional` (length `width + 2` each, row after row).
+    /// The guides of the rows of `conditional`, `row_guide_len` entries each, row after row.
     conditional_guide: Vec<u32>,
+    row_guide_len: usize,
     /// Mean luminance over the sphere (solid-angle weighted), of the interpolated texels' cells.
     mean_luminance: f32,
     source: Option<PathBuf>,
@@ -183,11 +184,16 @@ impl EnvironmentMap {
             debug_assert_eq!(conditional.len() - row_start, width + 1);
             marginal.push(marginal[i] + acc);
         }
-        let mut marginal_guide = Vec::with_capacity(height + 2);
-        push_guide(&marginal, &mut marginal_guide);
-        let mut conditional_guide = Vec::with_capacity(height * (width + 2));
+        let mut marginal_guide = Vec::new();
+        push_guide(
+            &marginal,
+            height.div_ceil(CELLS_PER_BUCKET),
+            &mut marginal_guide,
+        );
+        let row_buckets = width.div_ceil(CELLS_PER_BUCKET);
+        let mut conditional_guide = Vec::with_capacity(height * (row_buckets + 2));
         for row in conditional.chunks_exact(width + 1) {
-            push_guide(row, &mut conditional_guide);
+            push_guide(row, row_buckets, &mut conditional_guide);
         }
         Ok(EnvironmentMap {
             width,
@@ -201,6 +207,7 @@ impl EnvironmentMap {
             conditional,
             marginal_guide,
             conditional_guide,
+            row_guide_len: row_buckets + 2,
             // Each cell spans 2π / width in φ; the sphere is 4π.
             mean_luminance: (lum_solid_angle * (2.0 * std::f64::consts::PI / width as f64)
                 / (4.0 * std::f64::consts::PI)) as f32,
@@ -405,7 +412,8 @@ impl EnvironmentMap {
             f64::from(u[0]) * total,
         )?;
         let row = &self.conditional[i * (self.width + 1)..(i + 1) * (self.width + 1)];
-        let guide = &self.conditional_guide[i * (self.width + 2)..(i + 1) * (self.width + 2)];
+        let n = self.row_guide_len;
+        let guide = &self.conditional_guide[i * n..(i + 1) * n];
         let (j, du) = pick(row, guide, f64::from(u[1]) * row[self.width].below)?;
         let uu = ((j as f64 + du) / self.width as f64) as f32;
         let vv = ((i as f64 + dv) / self.height as f64) as f32;
@@ -461,14 +469,18 @@ impl Cumulative for RowEntry {
     }
 }
 
-/// Appends the guide of the cumulative table `cdf` (non-decreasing from 0, at least one cell)
-/// to `out`: with `n` cells and `step = cdf[n] / n`, entry `b` for `b` in `0..=n` counts the
-/// entries `<= b * step`, and a last entry, `cdf.len()`, closes the open bucket above
-/// `n * step`. A draw `x` in bucket `b` (`b * step <= x < (b + 1) * step`) has between entry
-/// `b` and entry `b + 1` entries `<= x`.
-fn push_guide<T: Cumulative>(cdf: &[T], out: &mut Vec<u32>) {
-    let buckets = cdf.len() - 1;
-    let step = cdf[buckets].below() / buckets as f64;
+/// Cells of a cumulative table per bucket of its guide: four make a 1024x512 map's guides
+/// 0.5 MiB (they stay in cache) while a bucket's entries span about one 64-byte cache line of
+/// the row tables (16 bytes per entry).
+const CELLS_PER_BUCKET: usize = 4;
+
+/// Appends the guide of the cumulative table `cdf` (non-decreasing from 0) over `buckets`
+/// (`>= 1`) equal buckets to `out`: with `step = cdf[last] / buckets`, entry `b` for `b` in
+/// `0..=buckets` counts the entries `<= b * step`, and a last entry, `cdf.len()`, closes the
+/// open bucket above `buckets * step`. A draw `x` in bucket `b` (`b * step <= x <
+/// (b + 1) * step`) has between entry `b` and entry `b + 1` entries `<= x`.
+fn push_guide<T: Cumulative>(cdf: &[T], buckets: usize, out: &mut Vec<u32>) {
+    let step = cdf[cdf.len() - 1].below() / buckets as f64;
     let mut count = 0;
     for b in 0..=buckets {
         let start = b as f64 * step;
@@ -557,12 +569,15 @@ mod tests {
                 tables.push(cdf);
             }
         }
-        for cdf in &tables {
+        for (cdf, buckets) in tables.iter().flat_map(|t| {
+            let n = t.len() - 1;
+            [1, n.div_ceil(CELLS_PER_BUCKET), n, 3 * n].map(|b| (t, b))
+        }) {
             let mut guide = Vec::new();
-            push_guide(cdf, &mut guide);
-            assert_eq!(guide.len(), cdf.len() + 1);
+            push_guide(cdf, buckets, &mut guide);
+            assert_eq!(guide.len(), buckets + 2);
             let total = cdf[cdf.len() - 1];
-            let n = cdf.len() - 1;
+            let n = buckets;
             let mut draws: Vec<f64> = (0..2000)
                 .map(|_| f64::from(rng.next_f32()) * total)
                 .collect();
@@ -585,7 +600,8 @@ mod tests {
                 assert_eq!(
                     count_at_or_below(cdf, &guide, x),
                     cdf.partition_point(|&c| c <= x),
-                    "x = {x} in a table of {n} cells, total {total}"
+                    "x = {x} in a table of {} cells, {n} buckets, total {total}",
+                    cdf.len() - 1
                 );
             }
         }
