@@ -64,6 +64,7 @@ pub struct EnvironmentMap {
     marginal_guide: Vec<u32>,
     /// The guides of the rows of `conditional`, `row_guide_len` entries each, row after row.
     conditional_guide: Vec<u32>,
+    /// Entries of each row's guide: its buckets (`width / CELLS_PER_BUCKET`, rounded up) + 2.
     row_guide_len: usize,
     /// Mean luminance over the sphere (solid-angle weighted), of the interpolated texels' cells.
     mean_luminance: f32,
