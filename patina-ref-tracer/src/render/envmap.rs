@@ -403,6 +403,15 @@ impl EnvironmentMap {
     /// Draws a direction for `u` in `[0, 1)²`; `None` for a black map or a degenerate draw.
     #[must_use]
     pub fn sample(&self, u: [f32; 2]) -> Option<EnvironmentSample> {
+        self.sampled(self.sample_direction(u)?)
+    }
+
+    /// The direction [`EnvironmentMap::sample`] draws for `u`, before its radiance and density
+    /// are looked up: a caller that refuses some directions (those below a surface) tests them
+    /// first and looks up only the others with [`EnvironmentMap::sampled`], the same result
+    /// for fewer memory reads.
+    #[must_use]
+    pub fn sample_direction(&self, u: [f32; 2]) -> Option<Vec3> {
         let total = self.total();
         if total <= 0.0 {
             return None;
@@ -418,12 +427,20 @@ impl EnvironmentMap {
         let (j, du) = pick(row, guide, f64::from(u[1]) * row[self.width].below)?;
         let uu = ((j as f64 + du) / self.width as f64) as f32;
         let vv = ((i as f64 + dv) / self.height as f64) as f32;
-        let direction = (self.to_world * Self::uv_to_direction(uu, vv)).normalize();
+        Some((self.to_world * Self::uv_to_direction(uu, vv)).normalize())
+    }
+
+    /// [`EnvironmentMap::sample`]'s result for the unit world `direction` that
+    /// [`EnvironmentMap::sample_direction`] drew: its radiance and density, `None` where the
+    /// density is not positive and finite.
+    #[must_use]
+    pub fn sampled(&self, direction: Vec3) -> Option<EnvironmentSample> {
+        let total = self.total();
         // `pdf` and `eval` of `direction` with one (u, v) between them: the same bits as
         // calling both, one `atan2` and one `acos` fewer.
         let local = self.to_local * direction;
         let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
-        if sin_theta <= 0.0 {
+        if total <= 0.0 || sin_theta <= 0.0 {
             return None;
         }
         let uv = Self::direction_to_uv(local);

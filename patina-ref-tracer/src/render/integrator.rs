@@ -537,16 +537,20 @@ fn direct_environment(
     select: f32,
     rays: &mut u64,
 ) -> Vec3 {
-    let Some(s) = env.sample(u) else {
+    let Some(direction) = env.sample_direction(u) else {
         return Vec3::ZERO;
     };
-    let wi = v.frame.to_local(s.direction);
+    // Below the surface (about half the draws) the sample contributes nothing: refused before
+    // its radiance and density are read from the map.
+    let wi = v.frame.to_local(direction);
+    if wi.z <= 0.0 || v.ng.dot(direction) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let Some(s) = env.sampled(direction) else {
+        return Vec3::ZERO;
+    };
     let light_pdf = s.pdf * select;
-    if wi.z <= 0.0
-        || v.ng.dot(s.direction) <= 0.0
-        || s.radiance.max_element() <= 0.0
-        || light_pdf <= 0.0
-    {
+    if s.radiance.max_element() <= 0.0 || light_pdf <= 0.0 {
         return Vec3::ZERO;
     }
     *rays += 1;
