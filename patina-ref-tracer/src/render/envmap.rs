@@ -28,13 +28,13 @@
 //! must not vanish where the radiance does not (an isolated bright texel would otherwise be lit
 //! half by BSDF sampling alone and be very noisy).
 //!
-//! Each cumulative table carries a guide (the index-table method of Chen & Asau, 1974): for
-//! each of [`CELLS_PER_BUCKET`]-times fewer equal buckets of its range than it has cells, how
-//! many entries lie at or below the bucket's start. A draw then searches only the few entries
-//! between its bucket's bounds, not the whole table: the same cell, found with a guide small
-//! enough to stay in cache (1 byte per cell) and one or two cache lines of the table, instead
-//! of a binary search's eleven dependent reads, each a likely cache miss in a 1024x512 map's
-//! 8 MiB of tables (that search was a fifth of `copper_statue`'s run time).
+//! Each cumulative table carries a guide (the index-table method of Chen & Asau, 1974): its
+//! range cut into equal buckets, one per four cells, and for each bucket the number of entries
+//! at or below its start. A draw then searches only the few entries between its bucket's
+//! bounds, not the whole table: the same cell, found with a guide small enough to stay in cache
+//! (1 byte per cell) and one or two cache lines of the table, instead of a binary search's
+//! eleven dependent reads, each a likely cache miss in a 1024x512 map's 8 MiB of tables (that
+//! search was a fifth of `copper_statue`'s run time).
 
 use std::path::{Path, PathBuf};
 
