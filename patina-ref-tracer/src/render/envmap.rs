@@ -360,22 +360,19 @@ impl EnvironmentMap {
     #[inline]
     #[must_use]
     pub fn pdf(&self, d: Vec3) -> f32 {
-        let total = self.total();
-        if total <= 0.0 {
-            return 0.0;
-        }
         let local = self.to_local * d;
-        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
-        if sin_theta <= 0.0 {
-            return 0.0;
-        }
-        self.density(Self::direction_to_uv(local), sin_theta, total)
+        self.density(local, Self::direction_to_uv(local))
     }
 
-    /// [`EnvironmentMap::pdf`] of the direction at map coordinates `(u, v)`, `sin θ` there
-    /// (`> 0`) and the total weight (`> 0`).
+    /// [`EnvironmentMap::pdf`] of the unit map-space direction `local`, whose map coordinates
+    /// are `(u, v)` (0 for a black map and at the poles).
     #[inline]
-    fn density(&self, (u, v): (f32, f32), sin_theta: f32, total: f64) -> f32 {
+    fn density(&self, local: Vec3, (u, v): (f32, f32)) -> f32 {
+        let total = self.total();
+        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
+        if total <= 0.0 || sin_theta <= 0.0 {
+            return 0.0;
+        }
         let j = ((u * self.width as f32) as usize).min(self.width - 1);
         let i = ((v * self.height as f32) as usize).min(self.height - 1);
         let weight = self.conditional[i * (self.width + 1) + j].weight;
@@ -390,14 +387,7 @@ impl EnvironmentMap {
     pub fn radiance_and_pdf(&self, d: Vec3) -> (Vec3, f32) {
         let local = self.to_local * d;
         let uv = Self::direction_to_uv(local);
-        let total = self.total();
-        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
-        let pdf = if total <= 0.0 || sin_theta <= 0.0 {
-            0.0
-        } else {
-            self.density(uv, sin_theta, total)
-        };
-        (self.lookup(uv), pdf)
+        (self.lookup(uv), self.density(local, uv))
     }
 
     /// Draws a direction for `u` in `[0, 1)²`; `None` for a black map or a degenerate draw.
@@ -435,16 +425,11 @@ impl EnvironmentMap {
     /// density is not positive and finite.
     #[must_use]
     pub fn sampled(&self, direction: Vec3) -> Option<EnvironmentSample> {
-        let total = self.total();
         // `pdf` and `eval` of `direction` with one (u, v) between them: the same bits as
         // calling both, one `atan2` and one `acos` fewer.
         let local = self.to_local * direction;
-        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
-        if total <= 0.0 || sin_theta <= 0.0 {
-            return None;
-        }
         let uv = Self::direction_to_uv(local);
-        let pdf = self.density(uv, sin_theta, total);
+        let pdf = self.density(local, uv);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
